@@ -1,0 +1,23 @@
+# ehatune::core — the numerical engine: plant, controllers, simulator, metrics, tuners.
+# Knows nothing of HTTP or JSON. TBB is a private dependency: no public header includes it.
+add_library(ehatune_core
+  src/batch_evaluator.cpp
+  src/controller.cpp
+  src/eha_plant.cpp
+  src/metrics.cpp
+  src/objective.cpp
+  src/problem.cpp
+  src/pso.cpp
+  src/reference.cpp
+  src/rig_params.cpp
+  src/rng.cpp
+  src/simulator.cpp
+  src/tuning_problem.cpp
+  src/ziegler_nichols.cpp
+)
+add_library(ehatune::core ALIAS ehatune_core)
+target_include_directories(ehatune_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(ehatune_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb ehatune_warnings)
+set_target_properties(ehatune_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,61 @@
+#pragma once
+/// @file objective.hpp
+/// The tuning cost: one metric or a weighted sum of metrics, with a finite penalty for failed
+/// simulations that ranks below every successful run.
+
+#include <optional>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "ehatune/core/metrics.hpp"
+#include "ehatune/core/simulator.hpp"
+
+namespace ehatune {
+
+enum class Metric {
+  rmse,
+  iae,
+  ise,
+  itae,
+  max_abs_error,
+  control_effort,
+  chattering,
+  overshoot,
+  rise_time,
+  settling_time,
+  steady_state_error,
+};
+[[nodiscard]] std::string_view to_string(Metric metric);
+/// Parses a metric name as written by to_string(); nullopt when unknown.
+[[nodiscard]] std::optional<Metric> metric_from_string(std::string_view name);
+/// All metrics, in declaration order.
+[[nodiscard]] const std::vector<Metric>& all_metrics();
+/// True for the metrics that need a step reference.
+[[nodiscard]] bool is_step_metric(Metric metric);
+
+/// Cost `J = sum_i w_i m_i`. Default: RMSE alone (the paper's cost).
+struct Objective {
+  std::vector<std::pair<Metric, double>> weights{{Metric::rmse, 1.0}};
+};
+
+/// Failed runs cost `kFailurePenalty (2 - t_reached / T)`: finite, above every successful cost, and
+/// lower the longer the run lasted so a swarm of failures still has a gradient.
+inline constexpr double kFailurePenalty = 1e100;
+
+/// Value of one metric for the cost. A missing rise or settling time counts as the whole
+/// duration `T`; a step metric on a non-step run counts as 0 (the spec forbids that combination).
+[[nodiscard]] double metric_value(Metric metric, const Metrics& metrics, double duration);
+
+/// One evaluated candidate: its cost and how its simulation ended.
+struct Evaluation {
+  double cost = 0.0;
+  SimStatus status = SimStatus::ok;
+};
+
+/// Cost of a run: the objective when ok (a non-finite or penalty-sized value counts as diverged),
+/// the penalty otherwise.
+[[nodiscard]] Evaluation evaluate_cost(const Objective& objective, const SimResult& result,
+                                       double duration);
+
+}  // namespace ehatune
