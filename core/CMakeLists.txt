@@ -4,8 +4,10 @@ add_library(ehatune_core
   src/batch_evaluator.cpp
   src/controller.cpp
   src/eha_plant.cpp
+  src/job.cpp
   src/metrics.cpp
   src/objective.cpp
+  src/paper_experiment.cpp
   src/problem.cpp
   src/pso.cpp
   src/reference.cpp

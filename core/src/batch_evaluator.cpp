@@ -1,12 +1,12 @@
 #include "ehatune/core/batch_evaluator.hpp"
 
-#include <algorithm>
-#include <atomic>
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/info.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 #include <oneapi/tbb/task_group.h>
+#include <algorithm>
+#include <atomic>
 
 #include "check.hpp"
 
@@ -29,7 +29,9 @@ std::size_t BatchEvaluator::threads() const {
   return static_cast<std::size_t>(impl_->arena.max_concurrency());
 }
 
-std::size_t BatchEvaluator::evaluations() const { return impl_->evaluations.load(); }
+std::size_t BatchEvaluator::evaluations() const {
+  return impl_->evaluations.load();
+}
 
 void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs,
                               std::span<Evaluation> out, const CancelToken& cancel) const {

@@ -67,17 +67,19 @@ ControlOutput Controller::step(const ControllerInput& in, ControllerState& state
     const double s = g.kp * in.e + g.ki * state.z + g.kd * in.e1;
     const double s_dot = g.kp * in.e1 + g.ki * in.e + g.kd * in.e2;
     // u_eq = (kp e'' + ki e' + kd (x_r''' + a a_p + b v_p)) / (kd c)
-    const double u_eq = (g.kp * in.e2 + g.ki * in.e1 + g.kd * (in.r3 + n.a * in.a_p + n.b * in.v_p)) /
-                        (g.kd * n.c);
+    const double u_eq =
+        (g.kp * in.e2 + g.ki * in.e1 + g.kd * (in.r3 + n.a * in.a_p + n.b * in.v_p)) / (g.kd * n.c);
     // u_sw = lambda s + k_s tanh(s'/phi)
     const double u_sw = smc.lambda * s + smc.k_s * std::tanh(s_dot / smc.phi);
     u_unsat = u_eq + u_sw;
   }
   const double u_max = params_.u_max;
-  // NaN-safe saturation: a non-finite command holds the valve closed rather than poisoning the plant.
+  // NaN-safe saturation: a non-finite command holds the valve closed rather than poisoning the
+  // plant.
   const double u = std::isnan(u_unsat) ? 0.0 : std::clamp(u_unsat, -u_max, u_max);
   // Clamping anti-windup: skip the integration when saturated in the direction of e.
-  const bool winding_up = std::abs(u_unsat) > u_max && (u_unsat > 0.0) == (in.e > 0.0) && in.e != 0.0;
+  const bool winding_up =
+      std::abs(u_unsat) > u_max && (u_unsat > 0.0) == (in.e > 0.0) && in.e != 0.0;
   if (!winding_up) state.z += control_period_ * in.e;
   return ControlOutput{u, u_unsat};
 }

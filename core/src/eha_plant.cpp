@@ -33,7 +33,9 @@ double EhaPlant::acceleration(const State& x) const {
   return (r.A * (x[kP1] - x[kP2]) - r.B * x[kVp] - r.K_s * x[kXp] - friction(x[kVp])) / r.M;
 }
 
-bool EhaPlant::at_stroke_limit(const State& x) const { return std::abs(x[kXp]) >= rig_.x_s; }
+bool EhaPlant::at_stroke_limit(const State& x) const {
+  return std::abs(x[kXp]) >= rig_.x_s;
+}
 
 EhaPlant::State EhaPlant::derivative(const State& x, double u) const {
   const RigParams& r = rig_;

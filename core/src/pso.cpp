@@ -191,8 +191,8 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
 
   // Stall bookkeeping: progress is an improvement of more than stall_tolerance * |reference|.
   if (s.iteration == 1 ||
-      s.gbest_cost < s.stall_reference_cost -
-                         settings_.stall_tolerance * std::abs(s.stall_reference_cost)) {
+      s.gbest_cost <
+          s.stall_reference_cost - settings_.stall_tolerance * std::abs(s.stall_reference_cost)) {
     s.stall_reference_cost = s.gbest_cost;
     s.last_improvement = s.iteration;
   }
@@ -208,7 +208,8 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
         const std::size_t i = p * dim + d;
         const double r1 = rng.uniform();
         const double r2 = rng.uniform();
-        double v = w * s.velocities[i] + settings_.c1 * r1 * (s.pbest_positions[i] - s.positions[i]) +
+        double v = w * s.velocities[i] +
+                   settings_.c1 * r1 * (s.pbest_positions[i] - s.positions[i]) +
                    settings_.c2 * r2 * (s.gbest_position[d] - s.positions[i]);
         v = std::clamp(v, -max_velocity_[d], max_velocity_[d]);
         s.velocities[i] = v;

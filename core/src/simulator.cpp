@@ -28,9 +28,13 @@ void validate(const SimConfig& c) {
           c.duration / c.control_period, "a positive integer");
 }
 
-std::size_t steps_per_period(const SimConfig& c) { return integer_ratio(c.control_period / c.step); }
+std::size_t steps_per_period(const SimConfig& c) {
+  return integer_ratio(c.control_period / c.step);
+}
 
-std::size_t sample_count(const SimConfig& c) { return integer_ratio(c.duration / c.control_period); }
+std::size_t sample_count(const SimConfig& c) {
+  return integer_ratio(c.duration / c.control_period);
+}
 
 std::size_t trace_stride(std::size_t samples, std::size_t max_points) {
   if (max_points == 0 || samples <= max_points) return 1;

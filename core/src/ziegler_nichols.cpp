@@ -166,7 +166,8 @@ ZieglerNicholsResult search_ultimate_gain(const ZieglerNicholsSettings& settings
     ++simulations;
     steps += r.plant_steps;
     at_hi.osc = estimate_oscillation(r.error, settings.sim.control_period);
-    if (!at_hi.osc.oscillating) return failure("no measurable oscillation near Ku = " + describe(hi));
+    if (!at_hi.osc.oscillating)
+      return failure("no measurable oscillation near Ku = " + describe(hi));
   }
   ZieglerNicholsResult result = ziegler_nichols_rows(hi, at_hi.osc.period);
   result.simulations = simulations;

@@ -66,8 +66,8 @@ struct ControllerState {
 
 /// One control sample's output.
 struct ControlOutput {
-  double u = 0.0;          ///< saturated command sent to the valve [V]
-  double u_unsat = 0.0;    ///< command before saturation [V]
+  double u = 0.0;        ///< saturated command sent to the valve [V]
+  double u_unsat = 0.0;  ///< command before saturation [V]
 };
 
 /// Discrete PID or SMC-PID controller with sample period `T_c`.

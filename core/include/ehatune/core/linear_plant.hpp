@@ -21,7 +21,8 @@ class LinearPlant final {
   using Input = Eigen::Matrix<double, N, 1>;
   using Output = Eigen::Matrix<double, 1, N>;
 
-  LinearPlant(const Matrix& a, const Input& b, const Output& c, double stroke = std::numeric_limits<double>::infinity())
+  LinearPlant(const Matrix& a, const Input& b, const Output& c,
+              double stroke = std::numeric_limits<double>::infinity())
       : a_(a), b_(b), c_(c), ca_(c * a), ca2_(c * a * a), stroke_(stroke) {}
 
   [[nodiscard]] State initial_state() const { return State::Zero(); }
@@ -30,7 +31,9 @@ class LinearPlant final {
   [[nodiscard]] double velocity(const State& x) const { return ca_.dot(x); }
   /// `C A^2 x`: exact for relative degree >= 3 (then `C A B = 0`).
   [[nodiscard]] double acceleration(const State& x) const { return ca2_.dot(x); }
-  [[nodiscard]] bool at_stroke_limit(const State& x) const { return std::abs(position(x)) >= stroke_; }
+  [[nodiscard]] bool at_stroke_limit(const State& x) const {
+    return std::abs(position(x)) >= stroke_;
+  }
   [[nodiscard]] double stroke_limit() const { return stroke_; }
   [[nodiscard]] const Matrix& a() const { return a_; }
   [[nodiscard]] const Input& b() const { return b_; }

@@ -11,14 +11,14 @@ namespace ehatune {
 /// All metrics of one closed-loop run. Step metrics are present only for a step reference; rise
 /// and settling times are absent when the response never gets there within the run.
 struct Metrics {
-  double rmse = 0.0;            ///< sqrt(mean e_k^2) [m]
-  double iae = 0.0;             ///< sum |e_k| T_c [m s]
-  double ise = 0.0;             ///< sum e_k^2 T_c [m^2 s]
-  double itae = 0.0;            ///< sum t_k |e_k| T_c [m s^2]
-  double max_abs_error = 0.0;   ///< max |e_k| [m]
-  double control_effort = 0.0;  ///< sum u_k^2 T_c [V^2 s]
-  double chattering = 0.0;      ///< sum |u_k - u_(k-1)| [V] (from k = 1)
-  std::size_t samples = 0;      ///< N, the samples taken
+  double rmse = 0.0;                         ///< sqrt(mean e_k^2) [m]
+  double iae = 0.0;                          ///< sum |e_k| T_c [m s]
+  double ise = 0.0;                          ///< sum e_k^2 T_c [m^2 s]
+  double itae = 0.0;                         ///< sum t_k |e_k| T_c [m s^2]
+  double max_abs_error = 0.0;                ///< max |e_k| [m]
+  double control_effort = 0.0;               ///< sum u_k^2 T_c [V^2 s]
+  double chattering = 0.0;                   ///< sum |u_k - u_(k-1)| [V] (from k = 1)
+  std::size_t samples = 0;                   ///< N, the samples taken
   std::optional<double> overshoot_pct;       ///< 100 max(0, (y_max - A)/A), step only
   std::optional<double> rise_time;           ///< 10 % -> 90 % of the step [s], interpolated
   std::optional<double> settling_time;       ///< last entry into the 2 % band, from t0 [s]

@@ -57,7 +57,7 @@ struct SwarmState {
   std::size_t iteration = 0;    ///< iterations completed
   std::size_t evaluations = 0;  ///< candidates evaluated so far
   std::size_t dimension = 0;
-  std::vector<double> positions;   ///< where each particle is evaluated next
+  std::vector<double> positions;  ///< where each particle is evaluated next
   std::vector<double> velocities;
   std::vector<double> pbest_positions;
   std::vector<double> pbest_costs;  ///< +infinity before the first evaluation
@@ -65,7 +65,7 @@ struct SwarmState {
   std::vector<double> gbest_position;
   double gbest_cost = 0.0;
   SimStatus gbest_status = SimStatus::ok;
-  std::vector<Rng::State> rng;  ///< one stream per particle
+  std::vector<Rng::State> rng;       ///< one stream per particle
   std::size_t last_improvement = 0;  ///< iteration at which the stall rule last saw progress
   double stall_reference_cost = 0.0;
 
@@ -91,7 +91,8 @@ enum class StopReason { iterations, stalled, time_budget, cancelled };
 
 /// How one run is driven.
 struct PsoRunControl {
-  std::function<void(const IterationReport&, const SwarmState&)> observer;  ///< after each iteration
+  std::function<void(const IterationReport&, const SwarmState&)>
+      observer;  ///< after each iteration
   CancelToken cancel;
   std::optional<SwarmState> resume;  ///< continue from an exported state
 };

@@ -54,17 +54,17 @@ struct TracePoint {
 
 /// What to record besides the metrics.
 struct SimOptions {
-  std::size_t trace_points = 0;             ///< at most this many trace samples (0: no trace)
-  std::optional<CancelToken> cancel;        ///< checked every control period
+  std::size_t trace_points = 0;       ///< at most this many trace samples (0: no trace)
+  std::optional<CancelToken> cancel;  ///< checked every control period
 };
 
 /// Result of one closed-loop run.
 struct SimResult {
   SimStatus status = SimStatus::ok;
-  std::string message;       ///< why it failed, empty when ok
-  double time_reached = 0.0; ///< simulated time when it ended [s]
+  std::string message;          ///< why it failed, empty when ok
+  double time_reached = 0.0;    ///< simulated time when it ended [s]
   std::size_t plant_steps = 0;  ///< RK4 steps taken
-  Metrics metrics;           ///< over the samples taken (all N when ok)
+  Metrics metrics;              ///< over the samples taken (all N when ok)
   std::vector<TracePoint> trace;
 };
 
@@ -100,8 +100,7 @@ SimResult simulate(const Plant& plant, const Controller& controller, const Refer
   SimResult result;
   State x = plant.initial_state();
   ControllerState cstate;
-  MetricsAccumulator metrics(tc, n_samples,
-                             detail::step_shape(reference, plant.position(x)));
+  MetricsAccumulator metrics(tc, n_samples, detail::step_shape(reference, plant.position(x)));
   const std::size_t stride = trace_stride(n_samples, options.trace_points);
   if (options.trace_points > 0) result.trace.reserve(n_samples / stride + 1);
 
@@ -118,7 +117,8 @@ SimResult simulate(const Plant& plant, const Controller& controller, const Refer
       break;
     }
     if (!x.allFinite()) {
-      fail(SimStatus::diverged, "state became non-finite before t = " + std::to_string(t) + " s", t);
+      fail(SimStatus::diverged, "state became non-finite before t = " + std::to_string(t) + " s",
+           t);
       break;
     }
     const ReferenceSample ref = sample(reference, t);
@@ -142,10 +142,12 @@ SimResult simulate(const Plant& plant, const Controller& controller, const Refer
       if (plant.at_stroke_limit(x) || !std::isfinite(plant.position(x))) {
         const double t_hit = t + static_cast<double>(j + 1) * h;
         if (!std::isfinite(plant.position(x))) {
-          fail(SimStatus::diverged, "piston position became non-finite at t = " + std::to_string(t_hit) + " s", t_hit);
+          fail(SimStatus::diverged,
+               "piston position became non-finite at t = " + std::to_string(t_hit) + " s", t_hit);
         } else {
           fail(SimStatus::stroke_limit,
-               "piston reached the end stop (|x_p| = " + std::to_string(std::abs(plant.position(x))) +
+               "piston reached the end stop (|x_p| = " +
+                   std::to_string(std::abs(plant.position(x))) +
                    " m) at t = " + std::to_string(t_hit) + " s",
                t_hit);
         }

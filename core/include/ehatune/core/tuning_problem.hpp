@@ -47,8 +47,10 @@ class ParameterMapping {
   /// The box in optimiser coordinates.
   [[nodiscard]] SearchBox box() const;
   /// `base` with the candidate's parameters set.
-  [[nodiscard]] ControllerParams apply(const ControllerParams& base, std::span<const double> x) const;
-  /// Optimiser coordinates of the tuned parameters of `params` (e.g. ZN gains as an initial particle).
+  [[nodiscard]] ControllerParams apply(const ControllerParams& base,
+                                       std::span<const double> x) const;
+  /// Optimiser coordinates of the tuned parameters of `params` (e.g. ZN gains as an initial
+  /// particle).
   [[nodiscard]] std::vector<double> coordinates(const ControllerParams& params) const;
 
  private:

@@ -1,0 +1,14 @@
+# ehatune::cli — the subcommands of the `ehatune` executable; main.cpp only dispatches to them.
+add_library(ehatune_cli
+  src/arguments.cpp
+  src/command_line.cpp
+  src/paper_command.cpp
+  src/spec_input.cpp
+  src/tune_commands.cpp
+)
+add_library(ehatune::cli ALIAS ehatune_cli)
+target_include_directories(ehatune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ehatune_cli PUBLIC ehatune::core ehatune::spec PRIVATE ehatune_warnings)
+
+add_executable(ehatune src/main.cpp)
+target_link_libraries(ehatune PRIVATE ehatune::cli ehatune_warnings)

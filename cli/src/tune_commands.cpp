@@ -1,0 +1,48 @@
+#include <iomanip>
+#include <ostream>
+
+#include "commands.hpp"
+#include "ehatune/cli/command_line.hpp"
+#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/spec/result_json.hpp"
+#include "spec_input.hpp"
+
+namespace ehatune::cli {
+
+int simulate_command(const std::vector<std::string>& args, std::ostream& out, std::ostream&) {
+  const Arguments a(args, {}, {});
+  a.expect_positional(1, "SPEC.json");
+  const JobSpec spec = read_spec(a.positional()[0]);
+  const SimulationOutcome outcome = run_simulation(spec);
+  out << spec::to_json(outcome).dump(2) << "\n";
+  return outcome.result.status == SimStatus::ok ? kExitOk : kExitJobFailed;
+}
+
+int tune_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  const Arguments a(args, {"quiet"}, {"threads"});
+  a.expect_positional(1, "SPEC.json");
+  const JobSpec spec = read_spec(a.positional()[0]);
+  TuningControl control;
+  control.threads = a.unsigned_option("threads", 0);
+  if (!a.flag("quiet")) {
+    control.on_iteration = [&](const IterationReport& r, const SwarmState&) {
+      err << "iteration " << r.iteration << "/" << spec.tuner.pso.iterations << "  gbest "
+          << std::setprecision(9) << r.gbest_cost << "  evaluations " << r.evaluations << "\n";
+    };
+  }
+  const TuningOutcome outcome = run_tuning(spec, control);
+  nlohmann::json result = spec::to_json(outcome, spec);
+  result["spec"] = spec::to_json(spec);
+  out << result.dump(2) << "\n";
+  return outcome.best.result.status == SimStatus::ok ? kExitOk : kExitJobFailed;
+}
+
+int spec_command(const std::vector<std::string>& args, std::ostream& out, std::ostream&) {
+  const Arguments a(args, {}, {});
+  if (a.positional().size() > 1) throw UsageError("expected at most one SPEC.json");
+  const JobSpec spec = a.positional().empty() ? JobSpec{} : read_spec(a.positional()[0]);
+  out << spec::to_json(spec).dump(2) << "\n";
+  return kExitOk;
+}
+
+}  // namespace ehatune::cli

@@ -1,0 +1,149 @@
+#include "ehatune/core/job.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "check.hpp"
+#include "ehatune/core/batch_evaluator.hpp"
+
+namespace ehatune {
+
+NominalModel effective_nominal(const PlantSpec& plant) {
+  return plant.nominal ? *plant.nominal : derive_nominal(plant.rig);
+}
+
+std::string_view to_string(TuningMethod method) {
+  switch (method) {
+    case TuningMethod::pso:
+      return "pso";
+    case TuningMethod::ziegler_nichols:
+      return "ziegler_nichols";
+  }
+  return "unknown";
+}
+
+double plant_steps_per_simulation(const JobSpec& spec) {
+  return spec.simulation.duration / spec.simulation.step;
+}
+
+double plant_steps_per_job(const JobSpec& spec) {
+  if (spec.tuner.method == TuningMethod::ziegler_nichols) {
+    // Bracketing and bisection: about log2(Ku) + log2(1/tolerance) runs; 64 bounds it.
+    return 64.0 * plant_steps_per_simulation(spec);
+  }
+  return static_cast<double>(spec.tuner.pso.particles) *
+             static_cast<double>(spec.tuner.pso.iterations) * plant_steps_per_simulation(spec) +
+         plant_steps_per_simulation(spec);
+}
+
+ControllerParams controller_params(const JobSpec& spec) {
+  ControllerParams p;
+  p.type = spec.controller.type;
+  p.gains = spec.controller.gains;
+  p.smc = spec.controller.smc;
+  p.nominal = effective_nominal(spec.plant);
+  p.u_max = spec.plant.rig.u_max;
+  return p;
+}
+
+namespace {
+SimulationOutcome simulate_params(const JobSpec& spec, const EhaPlant& plant,
+                                  const ControllerParams& params,
+                                  const std::optional<CancelToken>& cancel) {
+  SimOptions options;
+  options.trace_points = spec.trace_points;
+  options.cancel = cancel;
+  SimulationOutcome out;
+  out.controller = params;
+  out.result = simulate(plant, Controller(params, spec.simulation.control_period), spec.reference,
+                        spec.simulation, options);
+  out.evaluation = evaluate_cost(spec.objective, out.result, spec.simulation.duration);
+  return out;
+}
+}  // namespace
+
+SimulationOutcome run_simulation(const JobSpec& spec, const std::optional<CancelToken>& cancel) {
+  return simulate_params(spec, EhaPlant(spec.plant.rig), controller_params(spec), cancel);
+}
+
+ZieglerNicholsResult run_ziegler_nichols(const JobSpec& spec) {
+  ZieglerNicholsSettings settings;
+  settings.step_amplitude = spec.tuner.zn_step_amplitude;
+  settings.sim = spec.simulation;
+  settings.u_max = spec.plant.rig.u_max;
+  return ziegler_nichols(EhaPlant(spec.plant.rig), settings);
+}
+
+ControllerTuningProblem<EhaPlant> make_tuning_problem(const JobSpec& spec) {
+  return ControllerTuningProblem<EhaPlant>(EhaPlant(spec.plant.rig), controller_params(spec),
+                                           spec.reference, spec.simulation, spec.objective,
+                                           ParameterMapping(spec.tuner.dimensions));
+}
+
+ParticleSwarm make_swarm(const JobSpec& spec) {
+  const ParameterMapping mapping(spec.tuner.dimensions);
+  std::vector<std::vector<double>> initial;
+  for (std::size_t p = 0; p < spec.tuner.initial.size(); ++p) {
+    const auto& values = spec.tuner.initial[p];
+    detail::require(values.size() == mapping.size(), "initial[" + std::to_string(p) + "] size",
+                    values.size(), detail::describe(mapping.size()) + " (one per tuned dimension)");
+    std::vector<double> x;
+    for (std::size_t d = 0; d < values.size(); ++d) {
+      const TunedDimension& dim = mapping.dimensions()[d];
+      detail::require(
+          values[d] >= dim.lower && values[d] <= dim.upper,
+          "initial[" + std::to_string(p) + "]." + std::string(to_string(dim.parameter)), values[d],
+          "within [" + detail::describe(dim.lower) + ", " + detail::describe(dim.upper) + "]");
+      x.push_back(dim.log_scale ? std::log10(values[d]) : values[d]);
+    }
+    initial.push_back(std::move(x));
+  }
+  return ParticleSwarm(spec.tuner.pso, mapping.box(), std::move(initial));
+}
+
+std::vector<double> parameter_values(const ParameterMapping& mapping, std::span<const double> x) {
+  std::vector<double> values;
+  for (std::size_t d = 0; d < x.size(); ++d) {
+    values.push_back(mapping.dimensions()[d].log_scale ? std::pow(10.0, x[d]) : x[d]);
+  }
+  return values;
+}
+
+TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  TuningOutcome out;
+  out.method = spec.tuner.method;
+  const EhaPlant plant(spec.plant.rig);
+
+  if (spec.tuner.method == TuningMethod::ziegler_nichols) {
+    out.ziegler_nichols = run_ziegler_nichols(spec);
+    ControllerParams params = controller_params(spec);
+    if (out.ziegler_nichols->found) params.gains = out.ziegler_nichols->pid.parallel;
+    out.best = simulate_params(spec, plant, params, control.cancel);
+    out.evaluations = out.ziegler_nichols->simulations;
+    out.stop = control.cancel.cancelled() ? StopReason::cancelled : StopReason::iterations;
+  } else {
+    const ControllerTuningProblem<EhaPlant> problem = make_tuning_problem(spec);
+    const ParticleSwarm swarm = make_swarm(spec);
+    const BatchEvaluator evaluator(control.threads);
+    PsoRunControl run;
+    run.observer = control.on_iteration;
+    run.cancel = control.cancel;
+    run.resume = control.resume;
+    PsoResult pso = swarm.run(problem, evaluator, run);
+    out.stop = pso.stop;
+    out.history = std::move(pso.history);
+    out.evaluations = pso.state.evaluations;
+    const ControllerParams params =
+        pso.state.iteration > 0 ? problem.mapping().apply(problem.base(), pso.state.gbest_position)
+                                : problem.base();
+    out.swarm = std::move(pso.state);
+    // The final run is not cancellable: a cancelled job still reports its best gains' response.
+    out.best = simulate_params(spec, plant, params, std::nullopt);
+  }
+  out.elapsed_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return out;
+}
+
+}  // namespace ehatune

@@ -1,0 +1,152 @@
+#include "ehatune/spec/result_json.hpp"
+
+#include <cmath>
+
+namespace ehatune::spec {
+
+using nlohmann::json;
+
+namespace {
+json optional_number(const std::optional<double>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+/// Standard-form ti is infinite without integral action: JSON has no infinity, so null.
+json finite_or_null(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
+}  // namespace
+
+json to_json(const Metrics& m) {
+  return json{
+      {"rmse", m.rmse},
+      {"iae", m.iae},
+      {"ise", m.ise},
+      {"itae", m.itae},
+      {"max_abs_error", m.max_abs_error},
+      {"control_effort", m.control_effort},
+      {"chattering", m.chattering},
+      {"samples", m.samples},
+      {"overshoot_pct", optional_number(m.overshoot_pct)},
+      {"rise_time", optional_number(m.rise_time)},
+      {"settling_time", optional_number(m.settling_time)},
+      {"steady_state_error", optional_number(m.steady_state_error)},
+  };
+}
+
+json trace_to_json(const std::vector<TracePoint>& trace) {
+  json t = json::array();
+  json xr = json::array();
+  json xp = json::array();
+  json u = json::array();
+  json e = json::array();
+  for (const TracePoint& p : trace) {
+    t.push_back(p.t);
+    xr.push_back(p.x_r);
+    xp.push_back(p.x_p);
+    u.push_back(p.u);
+    e.push_back(p.e);
+  }
+  return json{{"t", t}, {"x_r", xr}, {"x_p", xp}, {"u", u}, {"e", e}};
+}
+
+json gains_to_json(const ControllerParams& params) {
+  const PidGains& g = params.gains;
+  json out{
+      {"controller", to_string(params.type)},
+      {"kp", g.kp},
+      {"ki", g.ki},
+      {"kd", g.kd},
+      {"lambda", params.smc.lambda},
+      {"k_s", params.smc.k_s},
+      {"phi", params.smc.phi},
+  };
+  if (g.kp != 0.0) {
+    const StandardGains s = to_standard(g);
+    out["standard"] = {{"kp", s.kp}, {"ti", finite_or_null(s.ti)}, {"td", s.td}};
+  } else {
+    out["standard"] = nullptr;
+  }
+  return out;
+}
+
+json candidate_to_json(const ParameterMapping& mapping, std::span<const double> x) {
+  const std::vector<double> values = parameter_values(mapping, x);
+  json out = json::object();
+  for (std::size_t d = 0; d < values.size(); ++d) {
+    out[std::string(to_string(mapping.dimensions()[d].parameter))] = values[d];
+  }
+  return out;
+}
+
+json to_json(const IterationReport& r, const ParameterMapping& mapping) {
+  return json{
+      {"iteration", r.iteration},
+      {"evaluations", r.evaluations},
+      {"gbest", candidate_to_json(mapping, r.gbest_position)},
+      {"gbest_cost", r.gbest_cost},
+      {"gbest_status", to_string(r.gbest_status)},
+      {"best_cost", r.best_cost},
+      {"mean_cost", optional_number(r.mean_cost)},
+      {"failed", r.failed},
+      {"diversity", r.diversity},
+  };
+}
+
+json to_json(const ZieglerNicholsResult& zn) {
+  const auto row = [](const ZieglerNicholsRow& r) {
+    return json{{"kp", r.parallel.kp},
+                {"ki", r.parallel.ki},
+                {"kd", r.parallel.kd},
+                {"ti", finite_or_null(r.standard.ti)},
+                {"td", r.standard.td}};
+  };
+  json out{{"found", zn.found}, {"simulations", zn.simulations}, {"plant_steps", zn.plant_steps}};
+  if (!zn.found) {
+    out["message"] = zn.message;
+    return out;
+  }
+  out["ku"] = zn.ku;
+  out["tu"] = zn.tu;
+  out["kp"] = zn.pid.standard.kp;
+  out["ti"] = zn.pid.standard.ti;
+  out["td"] = zn.pid.standard.td;
+  out["rows"] = {{"p", row(zn.p)}, {"pi", row(zn.pi)}, {"pid", row(zn.pid)}};
+  return out;
+}
+
+json to_json(const SimulationOutcome& o) {
+  return json{
+      {"status", to_string(o.result.status)},  {"message", o.result.message},
+      {"time_reached", o.result.time_reached}, {"plant_steps", o.result.plant_steps},
+      {"gains", gains_to_json(o.controller)},  {"cost", o.evaluation.cost},
+      {"metrics", to_json(o.result.metrics)},  {"trace", trace_to_json(o.result.trace)},
+  };
+}
+
+json to_json(const TuningOutcome& o, const JobSpec& spec) {
+  const ParameterMapping mapping(spec.tuner.dimensions);
+  json history = json::array();
+  for (const IterationReport& r : o.history) history.push_back(to_json(r, mapping));
+  json out{
+      {"method", to_string(o.method)},
+      {"stop_reason", to_string(o.stop)},
+      {"gains", gains_to_json(o.best.controller)},
+      {"cost", o.best.evaluation.cost},
+      {"status", to_string(o.best.result.status)},
+      {"message", o.best.result.message},
+      {"metrics", to_json(o.best.result.metrics)},
+      {"trace", trace_to_json(o.best.result.trace)},
+      {"history", history},
+      {"evaluations", o.evaluations},
+      {"elapsed_seconds", o.elapsed_seconds},
+  };
+  if (o.swarm) {
+    out["iterations"] = o.swarm->iteration;
+    out["gbest_cost"] = o.swarm->gbest_cost;
+    out["gbest_status"] = to_string(o.swarm->gbest_status);
+  }
+  if (o.ziegler_nichols) out["ziegler_nichols"] = to_json(*o.ziegler_nichols);
+  return out;
+}
+
+}  // namespace ehatune::spec
