@@ -37,3 +37,12 @@ ehatune_add_test(test_tuning_problem test_tuning_problem.cpp LIBS ehatune::core)
 # The paper scenario end to end: its cases share one 1.5e8-step tuning run.
 ehatune_add_test(test_paper_experiment test_paper_experiment.cpp LIBS ehatune::core SINGLE_PROCESS)
 # --- end core ------------------------------------------------------------------------------------
+
+# --- spec (ehatune::spec) and cli (the ehatune executable) --------------------------------------
+ehatune_add_test(test_job_spec test_job_spec.cpp LIBS ehatune::spec)
+ehatune_add_test(test_result_json test_result_json.cpp LIBS ehatune::spec)
+# Runs the real binary on temporary spec files.
+ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::spec)
+target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_cli ehatune)
+# --- end spec and cli ----------------------------------------------------------------------------

@@ -96,7 +96,7 @@ TEST(EhaPlant, HydraulicNaturalFrequencyMatchesNominalModel) {
   const double w_n = std::sqrt(w_d * w_d + sigma * sigma);
   EXPECT_NEAR(w_n, std::sqrt(nominal.b), 0.02 * std::sqrt(nominal.b));
   EXPECT_NEAR(sigma, nominal.a / 2.0, 0.05 * nominal.a / 2.0);
-  std::printf("measured: w_n %.6g rad/s vs sqrt(b) %.6g (ratio %.6f); sigma %.5g vs a/2 %.5g\n",
+  std::printf("measured: w_n %.8g rad/s vs sqrt(b) %.8g (ratio %.8f); sigma %.8g vs a/2 %.5g\n",
               w_n, std::sqrt(nominal.b), w_n / std::sqrt(nominal.b), sigma, nominal.a / 2.0);
 }
 
@@ -131,7 +131,8 @@ TEST(EhaPlant, InternalLeakageEqualisesChamberPressures) {
   const State dx = leaky.derivative(x, 0.0);
   const double v0 = rig.V_line + rig.A * rig.x_s;
   const double expected_rate = -rig.beta * rig.C_i * dp0 * 2.0 / v0;
-  EXPECT_NEAR(dx[EhaPlant::kP1] - dx[EhaPlant::kP2], expected_rate, 1e-12 * std::abs(expected_rate));
+  EXPECT_NEAR(dx[EhaPlant::kP1] - dx[EhaPlant::kP2], expected_rate,
+              1e-12 * std::abs(expected_rate));
 
   const State end_leaky = advance(leaky, x, 0.0, kH, 50000);  // 0.5 s
   EXPECT_LT(std::abs(end_leaky[EhaPlant::kP1] - end_leaky[EhaPlant::kP2]), 1e-3 * dp0);

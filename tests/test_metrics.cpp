@@ -84,8 +84,8 @@ TEST(Metrics, StepMetricsAreNormalisedAndTimedFromT0) {
   const std::vector<double> y = {0.5, 0.5, 0.5, 0.5, 0.9, 1.3, 1.6, 1.5, 1.5, 1.5};
   std::vector<double> e;
   for (std::size_t k = 0; k < y.size(); ++k) e.push_back((k >= 3 ? 1.5 : 0.0) - y[k]);
-  const Metrics m = accumulate(0.1, y, e, std::vector<double>(y.size(), 0.0),
-                               StepShape{0.5, 1.5, 0.3});
+  const Metrics m =
+      accumulate(0.1, y, e, std::vector<double>(y.size(), 0.0), StepShape{0.5, 1.5, 0.3});
   ASSERT_TRUE(m.has_step_metrics());
   // Normalised yn = (y - 0.5)/1: 0, 0.4, 0.8, 1.1, 1, 1, 1 at ts = 0, 0.1, ...
   EXPECT_NEAR(*m.overshoot_pct, 10.0, 1e-12);

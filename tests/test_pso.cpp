@@ -17,6 +17,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ehatune/core/batch_evaluator.hpp"
@@ -109,9 +110,12 @@ PsoSettings settings(std::size_t particles, std::size_t iterations, std::uint64_
   return s;
 }
 
-// ---- bit-for-bit comparison helpers --------------------------------------------------------------
+// ---- bit-for-bit comparison helpers
+// --------------------------------------------------------------
 
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof(double)) == 0;
+}
 
 bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
   return a.size() == b.size() &&
@@ -159,7 +163,7 @@ void expect_same_state(const SwarmState& a, const SwarmState& b) {
 // ---- convergence ------------------------------------------------------------------------------
 
 TEST(Pso, SphereTenDimensions) {
-  // 30 particles x 1000 iterations reach 1e-8 for every seed tried (the final gbest is ~1e-30).
+  // 30 particles x 1000 iterations reach 1e-8 for every seed tried (worst of 30 seeds: 4e-25).
   const Sphere sphere(10);
   const BatchEvaluator evaluator(2);
   for (std::uint64_t seed : {1U, 2U, 3U, 4U, 5U}) {
@@ -175,6 +179,8 @@ TEST(Pso, SphereTenDimensions) {
 }
 
 TEST(Pso, RastriginTwoDimensionsFindsTheGlobalOptimum) {
+  // f < 1e-6 needs |x_i| < ~7e-5 around the origin, past the local minima at the integer points.
+  // 30 x 200 succeeded for 100 of 100 seeds tried; the test asks 9 of 10.
   const Rastrigin rastrigin(2);
   const BatchEvaluator evaluator(2);
   int successes = 0;
@@ -194,8 +200,9 @@ TEST(Pso, RastriginTwoDimensionsFindsTheGlobalOptimum) {
 // ---- the update equations ---------------------------------------------------------------------
 
 TEST(Pso, MoveFollowsTheVelocityEquation) {
-  // v = w v + c1 r1 (pbest - x) + c2 r2 (gbest - x), clamped to 20 % of the range; x = clamp(x + v);
-  // w(k) = w_max - (w_max - w_min) k / k_max, r1 then r2 per dimension from the particle's stream.
+  // v = w v + c1 r1 (pbest - x) + c2 r2 (gbest - x), clamped to 20 % of the range; x = clamp(x +
+  // v); w(k) = w_max - (w_max - w_min) k / k_max, r1 then r2 per dimension from the particle's
+  // stream.
   const PsoSettings s = settings(8, 10, 7);
   const SearchBox box{{-1.0, 0.0, 10.0}, {1.0, 4.0, 20.0}};
   const ParticleSwarm pso(s, box);
@@ -206,8 +213,9 @@ TEST(Pso, MoveFollowsTheVelocityEquation) {
   SwarmState after = before;
   ASSERT_TRUE(pso.iterate(sphere, evaluator, after).has_value());
 
+  // 10 iterations: moves k = 0 .. 8, k_max = 8 (first move w_max, last w_min).
   const double k = 3.0;  // the move after the 4th evaluation
-  const double w = s.w_max - (s.w_max - s.w_min) * k / 9.0;
+  const double w = s.w_max - (s.w_max - s.w_min) * k / 8.0;
   for (std::size_t p = 0; p < s.particles; ++p) {
     ehatune::Rng rng(before.rng[p]);
     for (std::size_t d = 0; d < 3; ++d) {
@@ -330,10 +338,31 @@ TEST(Pso, StallRuleStopsEarly) {
   EXPECT_EQ(r.state.iteration, 6U);
   EXPECT_EQ(r.state.last_improvement, 1U);
 
-  // The sphere keeps improving: no stall within 50 iterations with tolerance 0.
-  const PsoResult sphere = pso.run(Sphere(2), BatchEvaluator(1));
-  EXPECT_EQ(sphere.stop, StopReason::iterations);
-  EXPECT_EQ(sphere.history.size(), 50U);
+  // Off (stall_iterations = 0): the flat problem runs the whole budget.
+  s.stall_iterations = 0;
+  const PsoResult full = ParticleSwarm(s, cube(2, 1.0)).run(Flat(), BatchEvaluator(1));
+  EXPECT_EQ(full.stop, StopReason::iterations);
+  EXPECT_EQ(full.history.size(), 50U);
+
+  // On the sphere: when it stops, gbest has not moved for exactly stall_iterations iterations.
+  s.stall_iterations = 5;
+  const PsoResult sphere = ParticleSwarm(s, cube(2, 1.0)).run(Sphere(2), BatchEvaluator(1));
+  if (sphere.stop == StopReason::stalled) {
+    const std::size_t last = sphere.state.last_improvement;
+    EXPECT_EQ(sphere.state.iteration - last, 5U);
+    EXPECT_EQ(sphere.history.back().gbest_cost, sphere.history[last - 1].gbest_cost);
+    if (last >= 2) {
+      EXPECT_LT(sphere.history[last - 1].gbest_cost, sphere.history[last - 2].gbest_cost);
+    }
+  } else {
+    EXPECT_EQ(sphere.history.size(), 50U);
+  }
+
+  // stall_tolerance = 1: progress would need gbest < 0, so it stalls right after iteration 6.
+  s.stall_tolerance = 1.0;
+  const PsoResult strict = ParticleSwarm(s, cube(2, 1.0)).run(Sphere(2), BatchEvaluator(1));
+  EXPECT_EQ(strict.stop, StopReason::stalled);
+  EXPECT_EQ(strict.history.size(), 6U);
 }
 
 TEST(Pso, CancelledBeforeTheFirstBatch) {
@@ -434,25 +463,30 @@ TEST(Pso, ValidateSettingsNamesTheField) {
 
 TEST(Pso, ValidateSearchBoxNamesTheBound) {
   expect_names(error_of([] { ehatune::validate(SearchBox{}); }), "search box dimension");
-  expect_names(error_of([] { ehatune::validate(SearchBox{{0.0, 0.0}, {1.0}}); }),
+  expect_names(error_of([] {
+                 ehatune::validate(SearchBox{{0.0, 0.0}, {1.0}});
+               }),
                "upper bound count");
-  expect_names(error_of([] { ehatune::validate(SearchBox{{0.0, 2.0}, {1.0, 2.0}}); }),
+  expect_names(error_of([] {
+                 ehatune::validate(SearchBox{{0.0, 2.0}, {1.0, 2.0}});
+               }),
                "bound[1].upper");
   expect_names(error_of([] {
-                 ehatune::validate(
-                     SearchBox{{std::numeric_limits<double>::quiet_NaN()}, {1.0}});
+                 ehatune::validate(SearchBox{{std::numeric_limits<double>::quiet_NaN()}, {1.0}});
                }),
                "bound[0].lower");
   const PsoSettings s = settings(3, 5, 1);
-  expect_names(error_of([&] { const ParticleSwarm pso(s, cube(2, 1.0), {{0.0, 1.5}}); }),
+  expect_names(error_of([&] {
+                 const ParticleSwarm pso(s, cube(2, 1.0), {{0.0, 1.5}});
+               }),
                "initial[0][1]");
   expect_names(error_of([&] { const ParticleSwarm pso(s, cube(2, 1.0), {{0.0}}); }),
                "initial[0] size");
-  expect_names(error_of([&] {
-                 const ParticleSwarm pso(s, cube(2, 1.0), {{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0},
-                                                           {0.0, 0.0}});
-               }),
-               "initial particle count");
+  expect_names(
+      error_of([&] {
+        const ParticleSwarm pso(s, cube(2, 1.0), {{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}});
+      }),
+      "initial particle count");
 }
 
 TEST(Pso, RejectsIncompatibleStateAndMisuse) {

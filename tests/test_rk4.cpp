@@ -73,7 +73,7 @@ Mat<2> oscillator() {
 /// A 3x3 system: negative definite symmetric part plus a skew (rotating) part.
 Mat<3> three_by_three() {
   Mat<3> a;
-  a << -0.5, 2.1, 0.3,  //
+  a << -0.5, 2.1, 0.3,   //
       -1.9, -0.3, 1.05,  //
       -0.3, -0.95, -0.2;
   return a;
@@ -104,7 +104,8 @@ TEST(Rk4, ThreeByThreeMatchesMatrixExponentialWithinBound) {
 
 TEST(Rk4, HalvingTheStepShrinksTheGlobalErrorSixteenfold) {
   const Vec<2> x2(1.0, 0.0);
-  const double r2 = global_error(oscillator(), x2, 2.0, 100) / global_error(oscillator(), x2, 2.0, 200);
+  const double r2 =
+      global_error(oscillator(), x2, 2.0, 100) / global_error(oscillator(), x2, 2.0, 200);
   EXPECT_GE(r2, 14.0);
   EXPECT_LE(r2, 18.0);
   std::printf("measured: oscillator error ratio h/(h/2) = %.4f\n", r2);

@@ -3,12 +3,12 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "ehatune/core/controller.hpp"
 #include "ehatune/core/eha_plant.hpp"
@@ -51,8 +51,8 @@ TEST(Simulator, ProportionalControlReachesTheStep) {
   // kp = 500 the loop time constant is 1/(kp c/b) ~ 0.04 s, settled well before 0.5 s.
   const EhaPlant plant{RigParams{}};
   const SimConfig cfg;  // 0.5 s, T_c 1e-3, h 1e-5
-  const SimResult r = simulate(plant, Controller(pid(500.0), cfg.control_period),
-                               StepReference{0.01, 0.0}, cfg);
+  const SimResult r =
+      simulate(plant, Controller(pid(500.0), cfg.control_period), StepReference{0.01, 0.0}, cfg);
   ASSERT_EQ(r.status, SimStatus::ok) << r.message;
   EXPECT_TRUE(r.message.empty());
   EXPECT_NEAR(r.time_reached, 0.5, 1e-12);
@@ -73,39 +73,86 @@ void expect_failure_costs_penalty(const SimResult& r, double duration) {
       << "status " << ehatune::to_string(r.status);
   EXPECT_FALSE(r.message.empty());
   EXPECT_GE(r.time_reached, 0.0);
-  EXPECT_LE(r.time_reached, duration);
+  EXPECT_LT(r.time_reached, duration);
   const ehatune::Evaluation ev = ehatune::evaluate_cost(ehatune::Objective{}, r, duration);
   EXPECT_TRUE(std::isfinite(ev.cost));
+  // kFailurePenalty (2 - t_reached / T)
   EXPECT_GE(ev.cost, ehatune::kFailurePenalty);
-  EXPECT_LE(ev.cost, 2.0 * ehatune::kFailurePenalty);
+  EXPECT_DOUBLE_EQ(ev.cost, ehatune::kFailurePenalty * (2.0 - r.time_reached / duration));
   EXPECT_EQ(ev.status, r.status);
   EXPECT_FALSE(std::isnan(r.metrics.rmse));
   EXPECT_FALSE(std::isnan(r.metrics.iae));
   EXPECT_FALSE(std::isnan(r.metrics.control_effort));
 }
 
-TEST(Simulator, AbsurdPidGainsFailCleanly) {
+TEST(Simulator, HugeGainsOnTheRigAreABoundedRelayNotAFailure) {
+  // Saturation at +-u_max turns a huge-gain loop into a relay: the piston speed is bounded by
+  // (c/b) u_max ~ 0.49 m/s and the command always pushes towards the target, so the piston
+  // chatters around it. These runs are legitimately ok, with a finite cost below the penalty.
   const EhaPlant plant{RigParams{}};
   const SimConfig cfg;
-  SimResult r;
-  ASSERT_NO_THROW(r = simulate(plant, Controller(pid(1e7), cfg.control_period),
-                               StepReference{0.01, 0.0}, cfg));
-  std::printf("measured: PID kp=1e7 -> %s at t = %.4g s (%s)\n",
-              std::string(ehatune::to_string(r.status)).c_str(), r.time_reached,
-              r.message.c_str());
-  expect_failure_costs_penalty(r, cfg.duration);
+  for (const ControllerParams& p : {pid(1e7), pid(1e7, 1e9, 1e3), smc(1e7, 1e9, 1e-3)}) {
+    SimResult r;
+    ASSERT_NO_THROW(
+        r = simulate(plant, Controller(p, cfg.control_period), StepReference{0.01, 0.0}, cfg));
+    EXPECT_EQ(r.status, SimStatus::ok) << r.message;
+    EXPECT_LT(r.metrics.max_abs_error, 0.011);  // never far from the 0.01 m step
+    const ehatune::Evaluation ev = ehatune::evaluate_cost(ehatune::Objective{}, r, cfg.duration);
+    EXPECT_EQ(ev.status, SimStatus::ok);
+    EXPECT_TRUE(std::isfinite(ev.cost));
+    EXPECT_LT(ev.cost, 0.011);
+    std::printf("measured: %s kp %.3g ki %.3g kd %.3g -> %s, rmse %.6g\n",
+                std::string(ehatune::to_string(p.type)).c_str(), p.gains.kp, p.gains.ki, p.gains.kd,
+                std::string(ehatune::to_string(r.status)).c_str(), r.metrics.rmse);
+  }
 }
 
-TEST(Simulator, AbsurdSmcGainsFailCleanly) {
+TEST(Simulator, AbsurdGainsThatFailCostThePenalty) {
   const EhaPlant plant{RigParams{}};
   const SimConfig cfg;
+  // Positive feedback: the PID drives the piston into the end stop (~0.25 s at ~0.4 m/s).
   SimResult r;
-  ASSERT_NO_THROW(r = simulate(plant, Controller(smc(1e7, 1e9, 1e-3), cfg.control_period),
+  ASSERT_NO_THROW(r = simulate(plant, Controller(pid(-1e7), cfg.control_period),
                                StepReference{0.01, 0.0}, cfg));
-  std::printf("measured: SMC (1e7, 1e9, 1e-3) -> %s at t = %.4g s (%s)\n",
-              std::string(ehatune::to_string(r.status)).c_str(), r.time_reached,
-              r.message.c_str());
+  EXPECT_EQ(r.status, SimStatus::stroke_limit);
   expect_failure_costs_penalty(r, cfg.duration);
+  std::printf("measured: PID kp=-1e7 -> %s (%s)\n",
+              std::string(ehatune::to_string(r.status)).c_str(), r.message.c_str());
+
+  // SMC with a huge surface and a reaching gain of the wrong sign.
+  ControllerParams bad_smc = smc(1e7, 0.0, 1e-3);
+  bad_smc.smc.lambda = -1e6;
+  ASSERT_NO_THROW(
+      r = simulate(plant, Controller(bad_smc, cfg.control_period), StepReference{0.01, 0.0}, cfg));
+  EXPECT_EQ(r.status, SimStatus::stroke_limit);
+  expect_failure_costs_penalty(r, cfg.duration);
+
+  // An open-loop unstable plant x' = 1000 x + u overflows: diverged.
+  Eigen::Matrix<double, 1, 1> a;
+  a << 1000.0;
+  const ehatune::LinearPlant<1> unstable(a, Eigen::Matrix<double, 1, 1>(1.0),
+                                         Eigen::Matrix<double, 1, 1>(1.0));
+  const SimConfig one_second{1.0, 1e-3, 1e-4};
+  ASSERT_NO_THROW(
+      r = simulate(unstable, Controller(pid(1.0), 1e-3), StepReference{1.0, 0.0}, one_second));
+  EXPECT_EQ(r.status, SimStatus::diverged);
+  expect_failure_costs_penalty(r, one_second.duration);
+}
+
+TEST(Simulator, NonFiniteMetricOfAnOkRunCostsThePenalty) {
+  // P gain 1e7 on 1/(s+1)^3 with a 1e300 V "limit": the loop is violently unstable, the position
+  // saturates near 1e298 (finite, no stroke on this plant), and sum e^2 overflows. The simulator
+  // reports ok; the objective turns the infinite RMSE into a diverged penalty.
+  const auto plant = ehatune::triple_lag_plant();
+  const SimConfig cfg{10.0, 1e-3, 1e-4};
+  const SimResult r = simulate(plant, Controller(pid(1e7, 0.0, 0.0, 1e300), cfg.control_period),
+                               StepReference{1.0, 0.0}, cfg);
+  EXPECT_EQ(r.status, SimStatus::ok);
+  EXPECT_TRUE(std::isinf(r.metrics.rmse));
+  const ehatune::Evaluation ev = ehatune::evaluate_cost(ehatune::Objective{}, r, cfg.duration);
+  EXPECT_EQ(ev.status, SimStatus::diverged);
+  EXPECT_TRUE(std::isfinite(ev.cost));
+  EXPECT_GE(ev.cost, ehatune::kFailurePenalty);
 }
 
 TEST(Simulator, TraceDecimationRespectsTracePoints) {
@@ -157,7 +204,8 @@ TEST(Simulator, CancelledBeforeTheStart) {
   ehatune::SimOptions opt;
   opt.cancel.emplace();
   opt.cancel->cancel();
-  const SimResult r = simulate(plant, Controller(pid(500.0), 1e-3), StepReference{}, SimConfig{}, opt);
+  const SimResult r =
+      simulate(plant, Controller(pid(500.0), 1e-3), StepReference{}, SimConfig{}, opt);
   EXPECT_EQ(r.status, SimStatus::cancelled);
   EXPECT_EQ(r.time_reached, 0.0);
   EXPECT_EQ(r.plant_steps, 0U);
@@ -197,22 +245,12 @@ TEST(Simulator, CancelledDuringTheRunStopsAtTheNextSample) {
   ehatune::SimOptions opt;
   opt.cancel.emplace();
   const CancellingPlant plant(inner, *opt.cancel, 1001);
-  const SimResult r = simulate(plant, Controller(pid(500.0), 1e-3), StepReference{}, SimConfig{}, opt);
+  const SimResult r =
+      simulate(plant, Controller(pid(500.0), 1e-3), StepReference{}, SimConfig{}, opt);
   EXPECT_EQ(r.status, SimStatus::cancelled);
   EXPECT_NEAR(r.time_reached, 3e-3, 1e-15);
   EXPECT_EQ(r.plant_steps, 300U);
   EXPECT_EQ(r.metrics.samples, 3U);
-}
-
-TEST(Simulator, StrokeLimitStopsTheRun) {
-  // Positive feedback (kp < 0) drives the piston into an end stop.
-  const EhaPlant plant{RigParams{}};
-  const SimResult r = simulate(plant, Controller(pid(-500.0), 1e-3), StepReference{0.01, 0.0},
-                               SimConfig{});
-  EXPECT_EQ(r.status, SimStatus::stroke_limit);
-  EXPECT_LT(r.time_reached, 0.5);
-  EXPECT_GT(r.time_reached, 0.0);
-  expect_failure_costs_penalty(r, 0.5);
 }
 
 TEST(Simulator, LinearPlantProportionalSteadyStateError) {

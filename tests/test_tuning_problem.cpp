@@ -54,8 +54,8 @@ TEST(ParameterMapping, ApplyAndCoordinatesWithLogScale) {
   const ControllerParams p = m.apply(base, x);
   EXPECT_NEAR(p.gains.kp, std::pow(10.0, 2.5), 1e-12);  // 316.2
   EXPECT_EQ(p.gains.ki, 1234.5);
-  EXPECT_EQ(p.gains.kd, 9.0);      // untouched
-  EXPECT_EQ(p.smc.lambda, 3.0);    // untouched
+  EXPECT_EQ(p.gains.kd, 9.0);    // untouched
+  EXPECT_EQ(p.smc.lambda, 3.0);  // untouched
   EXPECT_NEAR(p.smc.phi, 10.0, 1e-13);
   const std::vector<double> back = m.coordinates(p);
   ASSERT_EQ(back.size(), 3U);
@@ -114,7 +114,7 @@ TEST(TuningProblem, PaperGainsOnTheReferenceRig) {
   const auto pid = paper_problem(ControllerType::pid);
   ASSERT_EQ(smc.dimension(), 3U);
   const std::vector<double> pso_gains{1118.2151, 7.3e-6, 4.0390734};  // paper, PSO-tuned
-  const std::vector<double> zn_gains{1020.0, 6.8e4, 3.876};          // paper, Table I
+  const std::vector<double> zn_gains{1020.0, 6.8e4, 3.876};           // paper, Table I
   const ehatune::Evaluation smc_pso = smc.evaluate(pso_gains);
   const ehatune::Evaluation smc_zn = smc.evaluate(zn_gains);
   const ehatune::Evaluation pid_zn = pid.evaluate(zn_gains);
@@ -126,7 +126,10 @@ TEST(TuningProblem, PaperGainsOnTheReferenceRig) {
     EXPECT_GT(e.cost, 0.0);
     EXPECT_LT(e.cost, 0.01);  // below the RMSE of never moving (the step itself)
   }
-  EXPECT_LT(smc_zn.cost, pid_zn.cost);  // Table II's ordering for the ZN gains
+  // Table II's ordering (MODEL.md: the ordering carries over to the reference rig):
+  // PID/ZN > SMC/ZN > SMC/PSO. The gaps (16 %, 0.17 %) are far above the ~1e-5 integration error.
+  EXPECT_LT(smc_zn.cost, pid_zn.cost);
+  EXPECT_LT(smc_pso.cost, smc_zn.cost);
 
   // The cost is the run's RMSE.
   const ehatune::SimResult run = smc.simulate_candidate(zn_gains);
@@ -145,9 +148,12 @@ TEST(TuningProblem, UnusableCandidateIsAFailureNotAnException) {
   EXPECT_TRUE(std::isfinite(e.cost));
 }
 
-// ---- a small PSO tuning on the rig: bit-identical history ------------------------------------------
+// ---- a small PSO tuning on the rig: bit-identical history
+// ------------------------------------------
 
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof(double)) == 0;
+}
 
 void expect_same_history(const std::vector<ehatune::IterationReport>& a,
                          const std::vector<ehatune::IterationReport>& b) {

@@ -39,6 +39,10 @@ TEST(ZieglerNichols, TripleLagUltimateGainAndPeriod) {
   ASSERT_TRUE(r.found) << r.message;
   expect_rel_near(r.ku, 8.0, 0.02, "Ku");
   expect_rel_near(r.tu, 2.0 * std::numbers::pi / std::sqrt(3.0), 0.02, "Tu");
+  // Sharper: the hold as a delay T_c/2 gives 3 atan(w) + w T_c/2 = pi at w = 1.730897, so
+  // Ku = (1 + w^2)^(3/2) = 7.98802 and Tu = 2 pi / w = 3.63002 (bisection tolerance 1e-4).
+  expect_rel_near(r.ku, 7.98802, 5e-4, "Ku with the hold");
+  expect_rel_near(r.tu, 3.63002, 5e-4, "Tu with the hold");
   EXPECT_GT(r.simulations, 0U);
   EXPECT_EQ(r.plant_steps % 1000000U, 0U);  // whole runs of 1e6 steps (none hits a stroke)
   std::printf("measured: triple lag Ku %.6g (8), Tu %.6g (%.6g), %zu simulations\n", r.ku, r.tu,
@@ -108,8 +112,8 @@ TEST(ZieglerNichols, EstimateOscillationOfSyntheticSignals) {
     double sigma;
     double period;
   };
-  for (const Case c : {Case{-0.5, 0.8}, Case{-0.05, 1.3}, Case{0.0, 1.0}, Case{0.2, 0.5},
-                       Case{1.0, 2.0}}) {
+  for (const Case c :
+       {Case{-0.5, 0.8}, Case{-0.05, 1.3}, Case{0.0, 1.0}, Case{0.2, 0.5}, Case{1.0, 2.0}}) {
     const auto e = damped_cosine(c.sigma, c.period, dt, 10000);  // 10 s
     const ehatune::Oscillation osc = ehatune::estimate_oscillation(e, dt);
     ASSERT_TRUE(osc.oscillating) << "sigma " << c.sigma;
@@ -126,7 +130,8 @@ TEST(ZieglerNichols, EstimateOscillationOfSyntheticSignals) {
 
 TEST(ZieglerNichols, EstimateOscillationNeedsExtrema) {
   std::vector<double> decay(1000);
-  for (std::size_t k = 0; k < decay.size(); ++k) decay[k] = std::exp(-0.01 * static_cast<double>(k));
+  for (std::size_t k = 0; k < decay.size(); ++k)
+    decay[k] = std::exp(-0.01 * static_cast<double>(k));
   EXPECT_FALSE(ehatune::estimate_oscillation(decay, 1e-3).oscillating);
   EXPECT_FALSE(ehatune::estimate_oscillation(std::vector<double>{}, 1e-3).oscillating);
   // Two periods hold 4 interior extrema, fewer than the 2 skipped + 3 the fit needs.

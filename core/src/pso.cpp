@@ -199,8 +199,10 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
 
   // Move the swarm for the next iteration (none after the last).
   if (s.iteration < settings_.iterations) {
+    // Moves k = 0 .. K-2 follow the K evaluations; k_max = K-2 so the first move uses w_max and
+    // the last w_min.
     const double k = static_cast<double>(s.iteration - 1);
-    const double k_max = static_cast<double>(std::max<std::size_t>(settings_.iterations - 1, 1));
+    const double k_max = static_cast<double>(std::max<std::size_t>(settings_.iterations, 3) - 2);
     const double w = settings_.w_max - (settings_.w_max - settings_.w_min) * k / k_max;
     for (std::size_t p = 0; p < n; ++p) {
       Rng rng(s.rng[p]);

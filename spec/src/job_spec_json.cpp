@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "json_reader.hpp"
 
@@ -342,10 +344,12 @@ TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits) {
   }
   if (const json* initial = r.get("initial")) {
     const json& a = array_at(initial, r.child("initial"));
-    if (a.size() > std::min(p.particles, limits.max_initial_particles)) {
+    const std::size_t max_initial = std::min(p.particles, limits.max_initial_particles);
+    if (a.size() > max_initial) {
       fail("over_limit", r.child("initial"),
-           "at most " + std::to_string(p.particles) +
-               " initial particles (one per particle), got " + std::to_string(a.size()));
+           "at most " + std::to_string(max_initial) +
+               " initial particles (one per particle, within the limit of " +
+               std::to_string(limits.max_initial_particles) + "), got " + std::to_string(a.size()));
     }
     for (std::size_t i = 0; i < a.size(); ++i) {
       ObjectReader pr(a[i], r.child("initial") + "/" + std::to_string(i));
@@ -522,17 +526,68 @@ JobSpec parse_job_spec(const json& document, const JobLimits& limits) {
 
 namespace {
 constexpr int kMaxDepth = 64;
-}
+
+/// The JSON pointer of the value the parser reads next, kept up to date from the parse events, so
+/// an error raised while reading a value (a number too large for a double) can name its path.
+class PointerTracker {
+ public:
+  void on_event(json::parse_event_t event, const json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+      case json::parse_event_t::array_start:
+        enter_value();
+        frames_.push_back(Frame{event == json::parse_event_t::array_start, "", -1});
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!frames_.empty()) frames_.pop_back();
+        break;
+      case json::parse_event_t::key:
+        if (!frames_.empty() && parsed.is_string()) frames_.back().key = parsed.get<std::string>();
+        break;
+      case json::parse_event_t::value:
+        enter_value();
+        break;
+    }
+  }
+
+  /// Path of the value being read: the current key of an object, the next index of an array.
+  [[nodiscard]] std::string next_value_path() const {
+    std::string out;
+    for (std::size_t i = 0; i < frames_.size(); ++i) {
+      const Frame& f = frames_[i];
+      // Frames below the top hold the index of the element they are inside; the top one the
+      // index of the element about to be read.
+      const long index = i + 1 == frames_.size() ? f.index + 1 : f.index;
+      out += "/" + (f.array ? std::to_string(index) : detail::pointer_token(f.key));
+    }
+    return out;
+  }
+
+ private:
+  struct Frame {
+    bool array;
+    std::string key;
+    long index;  ///< last element started (arrays)
+  };
+  void enter_value() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+  }
+  std::vector<Frame> frames_;
+};
+}  // namespace
 
 json parse_json_text(std::string_view text) {
   // Reject deep nesting while parsing, before any of it is built.
   int depth = 0;
   bool too_deep = false;
-  const json::parser_callback_t callback = [&](int d, json::parse_event_t event, json&) {
+  PointerTracker pointer;
+  const json::parser_callback_t callback = [&](int d, json::parse_event_t event, json& parsed) {
     if (event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) {
       depth = d + 1;
       if (depth > kMaxDepth) too_deep = true;
     }
+    if (!too_deep) pointer.on_event(event, parsed);
     return !too_deep;
   };
   json document;
@@ -543,6 +598,12 @@ json parse_json_text(std::string_view text) {
     std::string what = e.what();
     if (const auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
     fail("malformed_json", "", "malformed JSON at byte " + std::to_string(e.byte) + ": " + what);
+  } catch (const json::out_of_range& e) {
+    // A number literal beyond the range of a double (e.g. 1e400): nlohmann refuses it while
+    // parsing (out_of_range.406) instead of producing infinity.
+    std::string what = e.what();
+    if (const auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
+    fail("invalid_value", pointer.next_value_path(), "expected a finite number (" + what + ")");
   }
   if (too_deep)
     fail("invalid_value", "", "JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
@@ -554,6 +615,16 @@ JobSpec parse_job_spec_text(std::string_view text, const JobLimits& limits) {
 }
 
 void validate(const JobSpec& spec, const JobLimits& limits) {
+  // to_json writes an initial particle as named values of the tuned dimensions, so a particle of
+  // the wrong size would lose its extra values there: check the size first.
+  for (std::size_t i = 0; i < spec.tuner.initial.size(); ++i) {
+    if (spec.tuner.initial[i].size() != spec.tuner.dimensions.size()) {
+      fail("invalid_value", "/tuner/initial/" + std::to_string(i),
+           "expected one value per tuned dimension (" +
+               std::to_string(spec.tuner.dimensions.size()) + "), got " +
+               std::to_string(spec.tuner.initial[i].size()));
+    }
+  }
   (void)parse_job_spec(to_json(spec), limits);
 }
 

@@ -100,7 +100,8 @@ class ObjectReader {
       if (!std::isfinite(d) || d != std::floor(d)) {
         fail("wrong_type", at, "expected an integer, got " + j->dump());
       }
-      if (d < 0 || d > static_cast<double>(hi)) {
+      // 2^64 rounds to static_cast<double>(UINT64_MAX) and would overflow the cast below.
+      if (d < 0 || d >= 0x1p64 || d > static_cast<double>(hi)) {
         fail("out_of_range", at,
              "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
                  "], got " + j->dump());

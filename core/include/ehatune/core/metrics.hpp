@@ -19,7 +19,7 @@ struct Metrics {
   double control_effort = 0.0;               ///< sum u_k^2 T_c [V^2 s]
   double chattering = 0.0;                   ///< sum |u_k - u_(k-1)| [V] (from k = 1)
   std::size_t samples = 0;                   ///< N, the samples taken
-  std::optional<double> overshoot_pct;       ///< 100 max(0, (y_max - A)/A), step only
+  std::optional<double> overshoot_pct;       ///< 100 max(0, (y_max - A)/(A - y_0)), step only
   std::optional<double> rise_time;           ///< 10 % -> 90 % of the step [s], interpolated
   std::optional<double> settling_time;       ///< last entry into the 2 % band, from t0 [s]
   std::optional<double> steady_state_error;  ///< mean e_k over the last 10 % of samples [m]

@@ -50,8 +50,9 @@ struct Oscillation {
   double growth_rate = 0.0;  ///< d ln(amplitude)/dt [1/s]; < 0 decays
   double period = 0.0;       ///< [s]
 };
-/// Estimates the oscillation of `e` sampled every `dt` from its interpolated extrema, over the
-/// second half of the record (the first half holds the fast transient).
+/// Estimates the oscillation of `e` sampled every `dt` from its parabola-refined extrema: the
+/// first two extrema (the step transient) are skipped, then ln(peak-to-peak) is fitted against
+/// time by least squares; the period is twice the mean extremum spacing.
 [[nodiscard]] Oscillation estimate_oscillation(std::span<const double> e, double dt);
 
 namespace detail {

@@ -1,0 +1,53 @@
+#pragma once
+/// @file config.hpp
+/// Settings of `ehatune serve`, from defaults, environment variables and flags (flags win).
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "ehatune/core/job.hpp"
+
+namespace ehatune::server {
+
+struct ServerConfig {
+  std::string host = "127.0.0.1";
+  std::uint16_t port = 8080;         ///< 0: any free port (the bound one is reported)
+  std::size_t threads = 0;           ///< oneTBB pool size and threads per job; 0: all hardware
+  std::size_t max_running_jobs = 2;  ///< K: tuning jobs running at once
+  std::size_t queue_limit = 64;      ///< Q: jobs waiting beyond the running ones; then 429
+  std::size_t max_body_bytes = std::size_t{1} << 20;  ///< request bodies above this: 413
+  std::size_t http_threads = 16;     ///< connections served at once (event streams hold one)
+  std::size_t sync_workers = 2;      ///< threads for /v1/simulate and /v1/ziegler-nichols
+  std::size_t sync_queue_limit = 8;  ///< synchronous requests waiting beyond those; then 429
+  /// Synchronous requests may take at most this many RK4 steps (a simulation T/h; Ziegler-Nichols
+  /// 64 T/h), besides the job limits. 5e6 is about a second of one core.
+  double sync_max_plant_steps = 5e6;
+  JobLimits limits{};                ///< budget every spec is checked against
+  int retry_after_seconds = 5;       ///< Retry-After of 429 answers
+};
+
+/// The settings users may give, as `--name` flags and `EHATUNE_NAME` variables (upper case,
+/// `-` as `_`): host, port, threads, max-running-jobs, queue-limit.
+[[nodiscard]] const std::vector<std::string>& setting_names();
+
+/// Sets `name` (one of setting_names()) from text. `source` names where the value came from in
+/// the error message. Throws std::invalid_argument for an unknown name or a bad value.
+void apply_setting(ServerConfig& config, std::string_view name, std::string_view value,
+                   std::string_view source);
+
+/// The environment variable of a setting: "max-running-jobs" -> "EHATUNE_MAX_RUNNING_JOBS".
+[[nodiscard]] std::string environment_variable(std::string_view name);
+
+/// Applies every EHATUNE_* variable `lookup` finds (std::getenv semantics: nullptr when unset).
+void apply_environment(ServerConfig& config,
+                       const std::function<const char*(const char*)>& lookup);
+
+/// Throws std::invalid_argument when the settings cannot work together (K = 0, empty host).
+void validate(const ServerConfig& config);
+
+}  // namespace ehatune::server

@@ -1,0 +1,133 @@
+#pragma once
+/// @file job_manager.hpp
+/// The job manager: a queue of tuning jobs and up to K runner threads that take jobs from it and
+/// run them through ehatune::run_tuning, all on one oneTBB worker pool.
+///
+/// Threads. Each runner is a plain std::thread waiting on the queue. A job's BatchEvaluator owns
+/// its own tbb::task_arena (as many slots as `threads`) and every batch its own
+/// task_group_context, so the running jobs share the pool's workers: every job keeps at least its
+/// runner thread and one big job cannot starve the others. The pool itself is capped at `threads`
+/// with a tbb::global_control while the manager lives.
+///
+/// Progress. run_tuning calls back after every iteration; the callback turns the report into a
+/// history entry (the same serialiser `ehatune tune` uses) and writes it to the store under the
+/// store's short lock. Readers copy from the store. Nobody but the runners ever simulates.
+///
+/// Cancellation. Each job has a CancelToken, which the core checks between iterations, per
+/// candidate and every control period of a simulation; a cancelled job ends `cancelled` within one
+/// iteration and keeps its history (and the response of its best gains so far).
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "ehatune/core/job.hpp"
+#include "ehatune/server/job_store.hpp"
+
+namespace ehatune::server {
+
+/// Runs one tuning job; ehatune::run_tuning unless a test substitutes it.
+using TuningRunner = std::function<TuningOutcome(const JobSpec&, const TuningControl&)>;
+
+struct ManagerOptions {
+  std::size_t threads = 0;           ///< TBB threads per job and pool size; 0: all hardware threads
+  std::size_t max_running_jobs = 2;  ///< K: jobs running at once
+  std::size_t queue_limit = 64;      ///< Q: jobs waiting beyond the K running ones
+  TuningRunner runner;               ///< empty: ehatune::run_tuning
+};
+
+/// Why a submission was refused.
+class SubmitRejected : public std::runtime_error {
+ public:
+  enum class Reason {
+    queue_full,            ///< Q jobs already wait
+    idempotency_conflict,  ///< the key was used for a different spec
+    shutting_down,         ///< the manager no longer accepts jobs
+  };
+  SubmitRejected(Reason reason, const std::string& message)
+      : std::runtime_error(message), reason_(reason) {}
+  [[nodiscard]] Reason reason() const { return reason_; }
+
+ private:
+  Reason reason_;
+};
+
+/// What submit() did.
+struct SubmitResult {
+  JobSummary job;
+  bool created = false;  ///< false: an earlier submission with the same idempotency key
+};
+
+/// What cancel() did.
+enum class CancelResult {
+  not_found,
+  cancelled,         ///< was queued: now cancelled
+  requested,         ///< is running: it ends cancelled within one iteration
+  already_finished,  ///< succeeded or failed: nothing to cancel (a cancelled job reports this too)
+};
+
+/// Counters for /metrics.
+struct ManagerStats {
+  JobCounts jobs;
+  std::size_t queue_depth = 0;
+  std::size_t running = 0;
+  std::uint64_t evaluations_total = 0;  ///< candidate simulations run by all jobs
+  std::uint64_t plant_steps_total = 0;  ///< RK4 steps of those (each candidate at its T/h budget)
+  bool accepting = true;
+};
+
+class JobManager {
+ public:
+  /// Starts K runner threads. Throws std::invalid_argument when K is 0.
+  JobManager(ManagerOptions options, std::unique_ptr<JobStore> store);
+  /// Shuts down: running jobs are cancelled and joined.
+  ~JobManager();
+  JobManager(const JobManager&) = delete;
+  JobManager& operator=(const JobManager&) = delete;
+
+  /// Queues a job for a validated spec. With an idempotency key already used for the same spec
+  /// it returns that job (created = false). Throws SubmitRejected.
+  SubmitResult submit(const JobSpec& spec, const std::string& idempotency_key = {});
+
+  [[nodiscard]] std::optional<JobSummary> find(const std::string& id) const;
+  [[nodiscard]] JobPage list(const JobQuery& query) const;
+  [[nodiscard]] std::optional<std::vector<nlohmann::json>> history(const std::string& id,
+                                                                   std::size_t since) const;
+  [[nodiscard]] std::optional<nlohmann::json> result(const std::string& id) const;
+
+  CancelResult cancel(const std::string& id);
+
+  /// A counter that grows with every change to any job.
+  [[nodiscard]] std::uint64_t version() const;
+  /// Waits until version() differs from `seen` (shutdown changes it too) or the timeout passes;
+  /// returns the current version.
+  std::uint64_t wait_for_change(std::uint64_t seen, std::chrono::milliseconds timeout) const;
+
+  [[nodiscard]] ManagerStats stats() const;
+  [[nodiscard]] bool accepting() const;
+  [[nodiscard]] const ManagerOptions& options() const;
+
+  /// Counts of what shutdown found.
+  struct ShutdownReport {
+    std::size_t cancelled_queued = 0;
+    std::size_t cancelled_running = 0;
+  };
+  /// Stops accepting jobs, cancels the queued ones and asks the running ones to stop. Returns at
+  /// once; idempotent (later calls report zeros).
+  ShutdownReport begin_shutdown();
+  /// Waits for the runner threads to finish (after begin_shutdown, within one iteration).
+  void join();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ehatune::server

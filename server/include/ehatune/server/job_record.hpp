@@ -1,0 +1,106 @@
+#pragma once
+/// @file job_record.hpp
+/// What the service knows about a tuning job: its status, progress, current best, timestamps and
+/// error, as plain values. The job store keeps these; readers get copies.
+
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace ehatune::server {
+
+/// Wall-clock time of job events (UTC on the wire).
+using TimePoint = std::chrono::system_clock::time_point;
+
+/// Life cycle: queued -> running -> succeeded | failed | cancelled (queued -> cancelled too).
+enum class JobStatus { queued, running, succeeded, failed, cancelled };
+
+/// Every status, in life-cycle order (for metrics and docs).
+inline constexpr std::array kJobStatuses{JobStatus::queued, JobStatus::running,
+                                         JobStatus::succeeded, JobStatus::failed,
+                                         JobStatus::cancelled};
+
+[[nodiscard]] std::string_view to_string(JobStatus status);
+/// The status named `name`, or nullopt.
+[[nodiscard]] std::optional<JobStatus> job_status_from_string(std::string_view name);
+/// succeeded, failed or cancelled: nothing will change any more.
+[[nodiscard]] bool is_finished(JobStatus status);
+
+/// Why a job failed: a stable machine-readable code and a sentence for people.
+struct JobError {
+  std::string code;  ///< "simulation_failed" (the best gains' run failed), "job_error" (exception)
+  std::string message;
+};
+
+/// How far a job has come.
+struct JobProgress {
+  std::size_t iteration = 0;    ///< PSO iterations completed
+  std::size_t iterations = 0;   ///< PSO iteration budget (1 for a Ziegler-Nichols job)
+  std::size_t evaluations = 0;  ///< candidate simulations run so far
+};
+
+/// The best controller found so far.
+struct JobBest {
+  double cost = 0.0;    ///< objective value of the best candidate
+  std::string status;   ///< SimStatus of its simulation ("ok", "diverged", ...)
+  nlohmann::json gains;  ///< spec::gains_to_json: parallel and standard form, SMC settings
+};
+
+/// Everything about a job except its history and result, which can be large.
+struct JobSummary {
+  std::string id;              ///< "job-<sequence>"
+  std::uint64_t sequence = 0;  ///< 1, 2, ... in submission order
+  std::string name;            ///< the spec's free label
+  JobStatus status = JobStatus::queued;
+  nlohmann::json spec;  ///< the normalised spec (every default filled in)
+  JobProgress progress;
+  std::optional<JobBest> best;
+  TimePoint created_at{};
+  std::optional<TimePoint> started_at;
+  std::optional<TimePoint> finished_at;
+  std::optional<JobError> error;          ///< set when failed
+  std::optional<std::string> stop_reason;  ///< the core's StopReason once finished
+  bool cancel_requested = false;
+  std::string idempotency_key;  ///< empty when none was given
+  std::string fingerprint;      ///< identifies the spec, to tell a retry from a new request
+  bool has_result = false;      ///< a result document is stored
+};
+
+/// A job about to be stored.
+struct NewJob {
+  std::string name;
+  nlohmann::json spec;  ///< normalised
+  std::size_t iterations = 0;
+  std::string idempotency_key;
+  std::string fingerprint;
+  TimePoint created_at{};
+};
+
+/// One finished iteration as the store records it.
+struct IterationUpdate {
+  nlohmann::json entry;  ///< spec::to_json(IterationReport, mapping): one history entry
+  JobProgress progress;
+  JobBest best;
+};
+
+/// How a job ended.
+struct JobOutcome {
+  JobStatus status = JobStatus::succeeded;
+  std::optional<JobError> error;
+  std::optional<std::string> stop_reason;
+  std::optional<nlohmann::json> result;  ///< what `ehatune tune` prints for the same spec
+  std::optional<JobProgress> progress;   ///< final progress, when known
+  std::optional<JobBest> best;           ///< final best, when known
+  TimePoint finished_at{};
+};
+
+/// The id of the job with `sequence`, and back (nullopt when `id` is not of that form).
+[[nodiscard]] std::string job_id(std::uint64_t sequence);
+[[nodiscard]] std::optional<std::uint64_t> job_sequence(std::string_view id);
+
+}  // namespace ehatune::server

@@ -1,0 +1,336 @@
+#include "ehatune/server/job_manager.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <oneapi/tbb/global_control.h>
+#include <thread>
+
+#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/spec/result_json.hpp"
+
+namespace ehatune::server {
+
+namespace {
+
+struct QueuedJob {
+  std::string id;
+  JobSpec spec;
+  nlohmann::json normalised;
+};
+
+TimePoint now() { return std::chrono::system_clock::now(); }
+
+std::size_t iteration_budget(const JobSpec& spec) {
+  return spec.tuner.method == TuningMethod::pso ? spec.tuner.pso.iterations : 1;
+}
+
+JobBest best_of(const SimulationOutcome& o) {
+  return JobBest{o.evaluation.cost, std::string(to_string(o.result.status)),
+                 spec::gains_to_json(o.controller)};
+}
+
+}  // namespace
+
+struct JobManager::Impl {
+  ManagerOptions options;
+  std::unique_ptr<JobStore> store;
+  std::unique_ptr<tbb::global_control> pool_limit;
+
+  // Queue, running set, acceptance; also serialises submissions (idempotency checks). Lock order:
+  // this mutex, then the store's.
+  mutable std::mutex mutex;
+  std::condition_variable work_ready;
+  std::deque<QueuedJob> queue;
+  std::map<std::string, CancelToken> running;
+  bool accepting = true;
+  std::vector<std::thread> runners;
+
+  // Change notification for pollers and event streams.
+  mutable std::mutex change_mutex;
+  mutable std::condition_variable changed;
+  std::uint64_t version = 0;
+
+  std::mutex join_mutex;  // join() may be called from the destructor and from a signal thread
+
+  std::atomic<std::uint64_t> evaluations_total{0};
+  std::atomic<std::uint64_t> plant_steps_total{0};
+
+  void bump() {
+    {
+      const std::lock_guard lock(change_mutex);
+      ++version;
+    }
+    changed.notify_all();
+  }
+
+  void count(std::size_t evaluations, double plant_steps) {
+    evaluations_total += evaluations;
+    plant_steps_total += static_cast<std::uint64_t>(plant_steps);
+  }
+
+  void runner_loop() {
+    for (;;) {
+      QueuedJob job;
+      CancelToken token;
+      {
+        std::unique_lock lock(mutex);
+        work_ready.wait(lock, [&] { return !accepting || !queue.empty(); });
+        if (queue.empty()) return;  // shutting down
+        job = std::move(queue.front());
+        queue.pop_front();
+        running.emplace(job.id, token);
+      }
+      JobOutcome outcome = run_job(job, token);
+      {
+        const std::lock_guard lock(mutex);
+        try {
+          store->finish(job.id, outcome);
+        } catch (...) {
+          // A store that cannot record the end leaves the job as it last recorded it; the
+          // runner carries on with the next job.
+        }
+        running.erase(job.id);
+      }
+      bump();
+    }
+  }
+
+  /// Runs one job to its outcome; never throws.
+  JobOutcome run_job(const QueuedJob& job, const CancelToken& token) {
+    JobOutcome out;
+    try {
+      store->mark_running(job.id, now());
+      bump();
+      const JobSpec& spec = job.spec;
+      const ParameterMapping mapping(spec.tuner.dimensions);
+      const ControllerParams base = controller_params(spec);
+      const double steps_per_simulation = plant_steps_per_simulation(spec);
+      std::size_t counted = 0;
+
+      TuningControl control;
+      control.threads = options.threads;
+      control.cancel = token;
+      control.on_iteration = [&](const IterationReport& r, const SwarmState& swarm) {
+        IterationUpdate u;
+        u.entry = spec::to_json(r, mapping);
+        u.progress = JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
+        u.best = JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
+                         spec::gains_to_json(mapping.apply(base, r.gbest_position))};
+        store->record_iteration(job.id, u, swarm);
+        count(r.evaluations - counted,
+              static_cast<double>(r.evaluations - counted) * steps_per_simulation);
+        counted = r.evaluations;
+        bump();
+      };
+
+      const TuningOutcome t = options.runner ? options.runner(spec, control)
+                                             : run_tuning(spec, control);
+      if (t.ziegler_nichols) {
+        count(t.ziegler_nichols->simulations, static_cast<double>(t.ziegler_nichols->plant_steps));
+      } else if (t.evaluations > counted) {
+        count(t.evaluations - counted,
+              static_cast<double>(t.evaluations - counted) * steps_per_simulation);
+      }
+      count(0, static_cast<double>(t.best.result.plant_steps));  // the final run of the best gains
+
+      nlohmann::json result = spec::to_json(t, spec);
+      result["spec"] = job.normalised;  // exactly what `ehatune tune` prints
+      out.result = std::move(result);
+      out.stop_reason = std::string(to_string(t.stop));
+      const std::size_t done = t.swarm ? t.swarm->iteration : (t.ziegler_nichols ? 1 : 0);
+      out.progress = JobProgress{done, iteration_budget(spec), t.evaluations};
+      out.best = best_of(t.best);
+      if (t.stop == StopReason::cancelled) {
+        out.status = JobStatus::cancelled;
+      } else if (t.best.result.status != SimStatus::ok) {
+        out.status = JobStatus::failed;
+        out.error = JobError{"simulation_failed",
+                             "the simulation of the best gains ended " +
+                                 std::string(to_string(t.best.result.status)) + ": " +
+                                 t.best.result.message};
+      } else {
+        out.status = JobStatus::succeeded;
+      }
+    } catch (const std::exception& e) {
+      out.status = JobStatus::failed;
+      out.error = JobError{"job_error", e.what()};
+    } catch (...) {
+      out.status = JobStatus::failed;
+      out.error = JobError{"job_error", "unknown error"};
+    }
+    out.finished_at = now();
+    return out;
+  }
+};
+
+JobManager::JobManager(ManagerOptions options, std::unique_ptr<JobStore> store)
+    : impl_(std::make_unique<Impl>()) {
+  if (options.max_running_jobs == 0) {
+    throw std::invalid_argument("max_running_jobs must be at least 1");
+  }
+  if (!store) throw std::invalid_argument("the job manager needs a store");
+  impl_->options = std::move(options);
+  impl_->store = std::move(store);
+  if (impl_->options.threads > 0) {
+    impl_->pool_limit = std::make_unique<tbb::global_control>(
+        tbb::global_control::max_allowed_parallelism, impl_->options.threads);
+  }
+  for (std::size_t k = 0; k < impl_->options.max_running_jobs; ++k) {
+    impl_->runners.emplace_back([this] { impl_->runner_loop(); });
+  }
+}
+
+JobManager::~JobManager() {
+  begin_shutdown();
+  join();
+}
+
+SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempotency_key) {
+  nlohmann::json normalised = spec::to_json(spec);
+  std::string fingerprint = normalised.dump();
+  SubmitResult out;
+  {
+    const std::lock_guard lock(impl_->mutex);
+    if (!idempotency_key.empty()) {
+      if (auto existing = impl_->store->find_by_idempotency_key(idempotency_key)) {
+        if (existing->fingerprint != fingerprint) {
+          throw SubmitRejected(SubmitRejected::Reason::idempotency_conflict,
+                               "Idempotency-Key \"" + idempotency_key + "\" was used for " +
+                                   existing->id + " with a different spec");
+        }
+        return SubmitResult{std::move(*existing), false};
+      }
+    }
+    if (!impl_->accepting) {
+      throw SubmitRejected(SubmitRejected::Reason::shutting_down,
+                           "the service is shutting down and accepts no new jobs");
+    }
+    if (impl_->queue.size() >= impl_->options.queue_limit) {
+      throw SubmitRejected(SubmitRejected::Reason::queue_full,
+                           "the queue is full (" + std::to_string(impl_->options.queue_limit) +
+                               " jobs waiting); retry later");
+    }
+    NewJob job{spec.name,      normalised, iteration_budget(spec), idempotency_key,
+               fingerprint, now()};
+    out.job = impl_->store->insert(job);
+    out.created = true;
+    impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised)});
+  }
+  impl_->work_ready.notify_one();
+  impl_->bump();
+  return out;
+}
+
+std::optional<JobSummary> JobManager::find(const std::string& id) const {
+  return impl_->store->find(id);
+}
+
+JobPage JobManager::list(const JobQuery& query) const { return impl_->store->list(query); }
+
+std::optional<std::vector<nlohmann::json>> JobManager::history(const std::string& id,
+                                                               std::size_t since) const {
+  return impl_->store->history(id, since);
+}
+
+std::optional<nlohmann::json> JobManager::result(const std::string& id) const {
+  return impl_->store->result(id);
+}
+
+CancelResult JobManager::cancel(const std::string& id) {
+  CancelResult result = CancelResult::not_found;
+  {
+    const std::lock_guard lock(impl_->mutex);
+    auto& queue = impl_->queue;
+    const auto queued =
+        std::find_if(queue.begin(), queue.end(), [&](const QueuedJob& q) { return q.id == id; });
+    if (queued != queue.end()) {
+      queue.erase(queued);
+      JobOutcome out;
+      out.status = JobStatus::cancelled;
+      out.stop_reason = std::string(to_string(StopReason::cancelled));
+      out.finished_at = now();
+      impl_->store->finish(id, out);
+      result = CancelResult::cancelled;
+    } else if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
+      it->second.cancel();
+      impl_->store->mark_cancel_requested(id);
+      result = CancelResult::requested;
+    } else if (impl_->store->find(id)) {
+      result = CancelResult::already_finished;
+    }
+  }
+  if (result == CancelResult::cancelled || result == CancelResult::requested) impl_->bump();
+  return result;
+}
+
+std::uint64_t JobManager::version() const {
+  const std::lock_guard lock(impl_->change_mutex);
+  return impl_->version;
+}
+
+std::uint64_t JobManager::wait_for_change(std::uint64_t seen,
+                                          std::chrono::milliseconds timeout) const {
+  std::unique_lock lock(impl_->change_mutex);
+  impl_->changed.wait_for(lock, timeout, [&] { return impl_->version != seen; });
+  return impl_->version;
+}
+
+ManagerStats JobManager::stats() const {
+  ManagerStats s;
+  {
+    const std::lock_guard lock(impl_->mutex);
+    s.queue_depth = impl_->queue.size();
+    s.running = impl_->running.size();
+    s.accepting = impl_->accepting;
+  }
+  s.jobs = impl_->store->counts();
+  s.evaluations_total = impl_->evaluations_total.load();
+  s.plant_steps_total = impl_->plant_steps_total.load();
+  return s;
+}
+
+bool JobManager::accepting() const {
+  const std::lock_guard lock(impl_->mutex);
+  return impl_->accepting;
+}
+
+const ManagerOptions& JobManager::options() const { return impl_->options; }
+
+JobManager::ShutdownReport JobManager::begin_shutdown() {
+  ShutdownReport report;
+  {
+    const std::lock_guard lock(impl_->mutex);
+    if (!impl_->accepting) return report;
+    impl_->accepting = false;
+    for (const QueuedJob& q : impl_->queue) {
+      JobOutcome out;
+      out.status = JobStatus::cancelled;
+      out.stop_reason = std::string(to_string(StopReason::cancelled));
+      out.finished_at = now();
+      impl_->store->finish(q.id, out);
+      ++report.cancelled_queued;
+    }
+    impl_->queue.clear();
+    for (auto& [id, token] : impl_->running) {
+      token.cancel();
+      impl_->store->mark_cancel_requested(id);
+      ++report.cancelled_running;
+    }
+  }
+  impl_->work_ready.notify_all();
+  impl_->bump();
+  return report;
+}
+
+void JobManager::join() {
+  const std::lock_guard lock(impl_->join_mutex);
+  for (std::thread& t : impl_->runners) {
+    if (t.joinable()) t.join();
+  }
+}
+
+}  // namespace ehatune::server

@@ -1,0 +1,317 @@
+// The `ehatune` executable end to end: runs the real binary (EHATUNE_BINARY) on temporary spec
+// files and checks its JSON output, its stderr and its exit codes (cli/command_line.hpp).
+// `ehatune paper` is not run here (too slow); the paper experiment has its own test.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "ehatune/core/job.hpp"
+#include "ehatune/spec/job_spec_json.hpp"
+
+#ifndef EHATUNE_BINARY
+#error "EHATUNE_BINARY must name the ehatune executable"
+#endif
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// Exit codes of cli/command_line.hpp (kept literal: a script sees these numbers).
+constexpr int kOk = 0;
+constexpr int kJobFailed = 1;
+constexpr int kBadUsage = 2;
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+struct RunResult {
+  int exit_code = -1;  ///< -1 when killed by a signal
+  std::string out;
+  std::string err;
+};
+
+/// A scratch directory for one test, removed afterwards.
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("ehatune_test_cli_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(dir_, ignored);
+  }
+
+  /// Writes `text` to a file in the scratch directory; returns its path.
+  std::string write(const std::string& name, const std::string& text) const {
+    const fs::path path = dir_ / name;
+    std::ofstream(path, std::ios::binary) << text;
+    return path.string();
+  }
+
+  /// Runs `ehatune ARGS` through the shell (ARGS are already quoted where needed), optionally
+  /// with standard input from `stdin_path`.
+  RunResult run(const std::string& args, const std::string& stdin_path = "") const {
+    const fs::path out = dir_ / "stdout.txt";
+    const fs::path err = dir_ / "stderr.txt";
+    std::string command = quote(EHATUNE_BINARY) + " " + args + " >" + quote(out.string()) + " 2>" +
+                          quote(err.string());
+    if (!stdin_path.empty()) command += " <" + quote(stdin_path);
+    const int status = std::system(command.c_str());
+    RunResult r;
+    if (status != -1 && WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
+    r.out = read_file(out);
+    r.err = read_file(err);
+    return r;
+  }
+
+  static std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+  /// stdout as JSON (fails the test when it is not).
+  static json parse_out(const RunResult& r) {
+    try {
+      return json::parse(r.out);
+    } catch (const json::exception& e) {
+      ADD_FAILURE() << "stdout is not JSON (" << e.what() << "):\n"
+                    << r.out << "\nstderr:\n"
+                    << r.err;
+      return json();
+    }
+  }
+
+  fs::path dir_;
+};
+
+/// A tuning result without the one field that depends on the clock.
+json without_elapsed(json result) {
+  result.erase("elapsed_seconds");
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// spec
+
+TEST_F(CliTest, SpecPrintsTheNormalisedPaperJob) {
+  const json expected = ehatune::spec::to_json(ehatune::JobSpec{});
+  const RunResult none = run("spec");
+  EXPECT_EQ(none.exit_code, kOk) << none.err;
+  EXPECT_EQ(parse_out(none), expected);
+  EXPECT_EQ(none.err, "");
+
+  const std::string empty = write("empty.json", "{}");
+  const RunResult file = run("spec " + quote(empty));
+  EXPECT_EQ(file.exit_code, kOk) << file.err;
+  EXPECT_EQ(parse_out(file), expected);
+
+  const RunResult piped = run("spec -", empty);
+  EXPECT_EQ(piped.exit_code, kOk) << piped.err;
+  EXPECT_EQ(parse_out(piped), expected);
+}
+
+TEST_F(CliTest, SpecFillsDefaultsAroundAPartialSpec) {
+  const std::string text =
+      R"({"controller": {"type": "pid", "gains": {"kp": 1000, "ti": 0.02, "td": 0.004}},
+          "tuner": {"particles": 4}})";
+  const RunResult r = run("spec " + quote(write("partial.json", text)));
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  const json out = parse_out(r);
+  EXPECT_EQ(out, ehatune::spec::to_json(ehatune::spec::parse_job_spec_text(text)));
+  EXPECT_EQ(out["controller"]["gains"]["ki"].get<double>(), 1000.0 / 0.02);
+  EXPECT_EQ(out["tuner"]["particles"], 4);
+  EXPECT_EQ(out["tuner"]["iterations"], 100);
+  // The output is itself a spec that normalises to itself.
+  const RunResult again = run("spec " + quote(write("again.json", r.out)));
+  EXPECT_EQ(again.exit_code, kOk) << again.err;
+  EXPECT_EQ(parse_out(again), out);
+}
+
+// ---------------------------------------------------------------------------------------------
+// simulate
+
+TEST_F(CliTest, SimulateSmallSpec) {
+  const RunResult r =
+      run("simulate " +
+          quote(write("small.json", R"({"simulation": {"duration": 0.05, "trace_points": 20}})")));
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  const json out = parse_out(r);
+  EXPECT_EQ(out["status"], "ok");
+  EXPECT_EQ(out["message"], "");
+  EXPECT_DOUBLE_EQ(out["time_reached"].get<double>(), 0.05);
+  EXPECT_EQ(out["plant_steps"], 5000);
+  EXPECT_EQ(out["gains"]["controller"], "smc_pid");
+  EXPECT_EQ(out["metrics"]["samples"], 50);
+  const double cost = out["cost"].get<double>();
+  EXPECT_TRUE(std::isfinite(cost));
+  EXPECT_GT(cost, 0.0);
+  EXPECT_EQ(cost, out["metrics"]["rmse"].get<double>());
+  EXPECT_TRUE(out["metrics"]["overshoot_pct"].is_number());  // step reference
+  EXPECT_GT(out["trace"]["t"].size(), 0U);
+  EXPECT_LE(out["trace"]["t"].size(), 20U);
+  EXPECT_EQ(out["trace"]["t"].size(), out["trace"]["x_p"].size());
+}
+
+TEST_F(CliTest, SimulateWithAbsurdGainsFailsWithAFiniteCost) {
+  // With the rig's 10 V saturation a PID with kp = 1e7 is only a relay around the target (the run
+  // is ok); with a 1e6 V "saturation" it throws the piston into the end stop.
+  const RunResult relay = run("simulate " + quote(write("relay.json", R"({
+      "simulation": {"duration": 0.05},
+      "controller": {"type": "pid", "gains": {"kp": 1e7, "ki": 0, "kd": 0}}})")));
+  EXPECT_EQ(relay.exit_code, kOk) << relay.err;
+  EXPECT_EQ(parse_out(relay)["status"], "ok");
+
+  for (const char* text :
+       {R"({"plant": {"u_max": 1e6}, "simulation": {"duration": 0.05},
+                               "controller": {"type": "pid", "gains": {"kp": 1e7, "ki": 0, "kd": 0}}})",
+        R"({"controller": {"type": "pid", "gains": {"kp": -1e7, "ki": 0, "kd": 0}}})"}) {
+    SCOPED_TRACE(text);
+    const RunResult r = run("simulate " + quote(write("absurd.json", text)));
+    EXPECT_EQ(r.exit_code, kJobFailed) << r.err;
+    const json out = parse_out(r);
+    const std::string status = out["status"].get<std::string>();
+    EXPECT_TRUE(status == "diverged" || status == "stroke_limit") << status;
+    EXPECT_NE(out["message"].get<std::string>(), "");
+    ASSERT_TRUE(out["cost"].is_number());
+    const double cost = out["cost"].get<double>();
+    EXPECT_TRUE(std::isfinite(cost));
+    EXPECT_GE(cost, ehatune::kFailurePenalty);  // ranks below every successful run
+    EXPECT_GT(out["time_reached"].get<double>(), 0.0);
+    EXPECT_LT(out["time_reached"].get<double>(), 0.5);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// errors and usage
+
+TEST_F(CliTest, BadSpecExitsTwoWithThePathOnStderr) {
+  const std::string inverted =
+      write("inverted.json", R"({"tuner": {"bounds": {"kp": [3000, 1]}}})");
+  for (const char* command : {"spec", "simulate", "tune"}) {
+    SCOPED_TRACE(command);
+    const RunResult r = run(std::string(command) + " " + quote(inverted));
+    EXPECT_EQ(r.exit_code, kBadUsage);
+    EXPECT_NE(r.err.find("/tuner/bounds/kp/1"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("bad spec"), std::string::npos) << r.err;
+    EXPECT_EQ(r.out, "");
+  }
+  // A number beyond double range is a bad spec with its path (it used to abort the program).
+  const RunResult huge = run("simulate " + quote(write("huge.json", R"({"plant": {"M": 1e400}})")));
+  EXPECT_EQ(huge.exit_code, kBadUsage);
+  EXPECT_NE(huge.err.find("/plant/M"), std::string::npos) << huge.err;
+  // Malformed JSON.
+  const RunResult broken = run("simulate " + quote(write("broken.json", R"({"plant": )")));
+  EXPECT_EQ(broken.exit_code, kBadUsage);
+  EXPECT_NE(broken.err.find("malformed JSON"), std::string::npos) << broken.err;
+  // A file that does not exist.
+  const RunResult missing = run("simulate " + quote((dir_ / "nope.json").string()));
+  EXPECT_EQ(missing.exit_code, kBadUsage);
+  EXPECT_NE(missing.err.find("nope.json"), std::string::npos) << missing.err;
+}
+
+TEST_F(CliTest, UsageErrorsExitTwo) {
+  const RunResult unknown = run("frobnicate");
+  EXPECT_EQ(unknown.exit_code, kBadUsage);
+  EXPECT_NE(unknown.err.find("unknown command \"frobnicate\""), std::string::npos) << unknown.err;
+  EXPECT_NE(unknown.err.find("usage:"), std::string::npos);
+  EXPECT_EQ(unknown.out, "");
+
+  const RunResult nothing = run("");
+  EXPECT_EQ(nothing.exit_code, kBadUsage);
+  EXPECT_NE(nothing.err.find("usage:"), std::string::npos);
+
+  const RunResult help = run("--help");
+  EXPECT_EQ(help.exit_code, kOk);
+  EXPECT_NE(help.out.find("usage:"), std::string::npos);
+
+  const std::string spec = write("spec.json", "{}");
+  EXPECT_EQ(run("simulate").exit_code, kBadUsage);
+  EXPECT_EQ(run("simulate " + quote(spec) + " " + quote(spec)).exit_code, kBadUsage);
+  EXPECT_EQ(run("simulate " + quote(spec) + " --fast").exit_code, kBadUsage);
+  const RunResult threads = run("tune " + quote(spec) + " --threads many");
+  EXPECT_EQ(threads.exit_code, kBadUsage);
+  EXPECT_NE(threads.err.find("--threads"), std::string::npos) << threads.err;
+  EXPECT_EQ(run("tune " + quote(spec) + " --threads").exit_code, kBadUsage);
+}
+
+// ---------------------------------------------------------------------------------------------
+// tune
+
+TEST_F(CliTest, TuneSmallPsoIsDeterministicAcrossThreads) {
+  const std::string text =
+      R"({"simulation": {"duration": 0.05}, "tuner": {"particles": 4, "iterations": 3}})";
+  const std::string spec = write("pso.json", text);
+
+  const RunResult one = run("tune " + quote(spec) + " --threads 1");
+  ASSERT_EQ(one.exit_code, kOk) << one.err;
+  const json a = parse_out(one);
+  EXPECT_EQ(a["method"], "pso");
+  EXPECT_EQ(a["stop_reason"], "iterations");
+  EXPECT_EQ(a["status"], "ok");
+  ASSERT_EQ(a["history"].size(), 3U);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a["history"][i]["iteration"], i + 1);
+    EXPECT_EQ(a["history"][i]["evaluations"], 4 * (i + 1));
+  }
+  EXPECT_EQ(a["iterations"], 3);
+  EXPECT_EQ(a["evaluations"], 12);
+  EXPECT_EQ(a["gbest_cost"], a["history"][2]["gbest_cost"]);
+  EXPECT_EQ(a["gains"]["kp"], a["history"][2]["gbest"]["kp"]);
+  EXPECT_TRUE(a["elapsed_seconds"].is_number());
+  EXPECT_EQ(a["spec"], ehatune::spec::to_json(ehatune::spec::parse_job_spec_text(text)));
+  // gbest never gets worse.
+  EXPECT_LE(a["history"][2]["gbest_cost"].get<double>(),
+            a["history"][0]["gbest_cost"].get<double>());
+  // Progress on stderr, one line per iteration.
+  EXPECT_NE(one.err.find("iteration 1/3"), std::string::npos) << one.err;
+  EXPECT_NE(one.err.find("iteration 3/3"), std::string::npos) << one.err;
+
+  const RunResult two = run("tune " + quote(spec) + " --threads=2 --quiet");
+  ASSERT_EQ(two.exit_code, kOk) << two.err;
+  EXPECT_EQ(two.err, "");  // --quiet
+  const json b = parse_out(two);
+  EXPECT_EQ(without_elapsed(a), without_elapsed(b));
+  // Bit-identical numbers, not merely equal after rounding: the text is the same too.
+  EXPECT_EQ(without_elapsed(a).dump(), without_elapsed(b).dump());
+}
+
+TEST_F(CliTest, TuneZieglerNicholsReportsKuAndTu) {
+  const RunResult r =
+      run("tune " + quote(write("zn.json", R"({"tuner": {"method": "ziegler_nichols"}})")));
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  const json out = parse_out(r);
+  EXPECT_EQ(out["method"], "ziegler_nichols");
+  EXPECT_TRUE(out["history"].empty());
+  const json& zn = out["ziegler_nichols"];
+  ASSERT_TRUE(zn.is_object()) << out.dump(2).substr(0, 2000);
+  ASSERT_TRUE(zn["found"].get<bool>()) << zn.dump();
+  const double ku = zn["ku"].get<double>();
+  const double tu = zn["tu"].get<double>();
+  EXPECT_GT(ku, 0.0);
+  EXPECT_GT(tu, 0.0);
+  EXPECT_DOUBLE_EQ(zn["kp"].get<double>(), 0.6 * ku);
+  EXPECT_DOUBLE_EQ(zn["ti"].get<double>(), tu / 2.0);
+  EXPECT_DOUBLE_EQ(zn["td"].get<double>(), tu / 8.0);
+  // The reported gains are the PID row, in parallel form, run on the spec's SMC.
+  EXPECT_EQ(out["gains"]["kp"], zn["rows"]["pid"]["kp"]);
+  EXPECT_EQ(out["gains"]["ki"], zn["rows"]["pid"]["ki"]);
+  EXPECT_EQ(out["gains"]["kd"], zn["rows"]["pid"]["kd"]);
+  EXPECT_EQ(out["gains"]["controller"], "smc_pid");
+  EXPECT_GT(zn["simulations"].get<int>(), 0);
+}
+
+}  // namespace

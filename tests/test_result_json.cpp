@@ -1,0 +1,480 @@
+// JSON form of results (spec/result_json.hpp) and the exact swarm-state round trip
+// (spec/swarm_state_json.hpp): a swarm exported to JSON text and restored continues
+// bit-identically.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "ehatune/core/batch_evaluator.hpp"
+#include "ehatune/core/job.hpp"
+#include "ehatune/core/pso.hpp"
+#include "ehatune/core/tuning_problem.hpp"
+#include "ehatune/core/ziegler_nichols.hpp"
+#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/spec/result_json.hpp"
+#include "ehatune/spec/spec_error.hpp"
+#include "ehatune/spec/swarm_state_json.hpp"
+
+namespace {
+
+using ehatune::BatchEvaluator;
+using ehatune::ParticleSwarm;
+using ehatune::PsoSettings;
+using ehatune::SearchBox;
+using ehatune::SimStatus;
+using ehatune::SwarmState;
+using ehatune::spec::SpecError;
+using nlohmann::json;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::set<std::string> keys_of(const json& object) {
+  std::set<std::string> keys;
+  for (const auto& [key, value] : object.items()) keys.insert(key);
+  return keys;
+}
+
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
+
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
+}
+
+/// Every field of two swarm states, doubles bit for bit.
+void expect_same_state(const SwarmState& a, const SwarmState& b) {
+  EXPECT_EQ(a.iteration, b.iteration);
+  EXPECT_EQ(a.evaluations, b.evaluations);
+  EXPECT_EQ(a.dimension, b.dimension);
+  EXPECT_TRUE(same_bits(a.positions, b.positions));
+  EXPECT_TRUE(same_bits(a.velocities, b.velocities));
+  EXPECT_TRUE(same_bits(a.pbest_positions, b.pbest_positions));
+  EXPECT_TRUE(same_bits(a.pbest_costs, b.pbest_costs));
+  EXPECT_EQ(a.pbest_status, b.pbest_status);
+  EXPECT_TRUE(same_bits(a.gbest_position, b.gbest_position));
+  EXPECT_TRUE(same_bits(a.gbest_cost, b.gbest_cost)) << a.gbest_cost << " vs " << b.gbest_cost;
+  EXPECT_EQ(a.gbest_status, b.gbest_status);
+  EXPECT_EQ(a.rng, b.rng);
+  EXPECT_EQ(a.last_improvement, b.last_improvement);
+  EXPECT_TRUE(same_bits(a.stall_reference_cost, b.stall_reference_cost));
+}
+
+/// to_json -> text -> parse -> swarm_state_from_json.
+SwarmState through_text(const SwarmState& s) {
+  const std::string text = ehatune::spec::to_json(s).dump();
+  return ehatune::spec::swarm_state_from_json(ehatune::spec::parse_json_text(text));
+}
+
+/// A shifted, rotated-ish quadratic with awkward digits, and a "failure" region, so costs and
+/// positions have full-precision bits and some statuses are not ok.
+class TestProblem final : public ehatune::Problem {
+ public:
+  [[nodiscard]] std::size_t dimension() const override { return 3; }
+  [[nodiscard]] ehatune::Evaluation evaluate(std::span<const double> x) const override {
+    const double a = x[0] - 1.0 / 3.0;
+    const double b = x[1] + std::sqrt(2.0);
+    const double c = x[2] - 0.1;
+    if (x[0] > 4.5) return {ehatune::kFailurePenalty * (2.0 - x[0] / 10.0), SimStatus::diverged};
+    return {a * a + 3.0 * b * b + 0.5 * c * c + 0.3 * a * b + std::sin(5.0 * c) * 0.01,
+            SimStatus::ok};
+  }
+};
+
+PsoSettings test_settings() {
+  PsoSettings s;
+  s.particles = 7;
+  s.iterations = 12;
+  s.seed = 0xDEADBEEFCAFEULL;
+  return s;
+}
+SearchBox test_box() {
+  return SearchBox{{-5.0, -5.0, -5.0}, {5.0, 5.0, 5.0}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// results
+
+TEST(ResultJson, MetricsWithoutStepFieldsAreNull) {
+  ehatune::Metrics m;
+  m.rmse = 0.25;
+  m.iae = 1.0 / 3.0;
+  m.ise = 2.0;
+  m.itae = 3.0;
+  m.max_abs_error = 0.5;
+  m.control_effort = 7.0;
+  m.chattering = 8.0;
+  m.samples = 500;
+  const json j = ehatune::spec::to_json(m);
+  EXPECT_EQ(keys_of(j),
+            (std::set<std::string>{"rmse", "iae", "ise", "itae", "max_abs_error", "control_effort",
+                                   "chattering", "samples", "overshoot_pct", "rise_time",
+                                   "settling_time", "steady_state_error"}));
+  EXPECT_EQ(j["rmse"].get<double>(), 0.25);
+  EXPECT_EQ(j["iae"].get<double>(), 1.0 / 3.0);
+  EXPECT_EQ(j["samples"].get<std::size_t>(), 500U);
+  EXPECT_TRUE(j["samples"].is_number_unsigned());
+  EXPECT_TRUE(j["overshoot_pct"].is_null());
+  EXPECT_TRUE(j["rise_time"].is_null());
+  EXPECT_TRUE(j["settling_time"].is_null());
+  EXPECT_TRUE(j["steady_state_error"].is_null());
+
+  m.overshoot_pct = 12.5;
+  m.rise_time = 0.02;
+  m.steady_state_error = -1e-5;  // settling_time still absent: never settled
+  const json s = ehatune::spec::to_json(m);
+  EXPECT_EQ(s["overshoot_pct"].get<double>(), 12.5);
+  EXPECT_EQ(s["rise_time"].get<double>(), 0.02);
+  EXPECT_TRUE(s["settling_time"].is_null());
+  EXPECT_EQ(s["steady_state_error"].get<double>(), -1e-5);
+}
+
+TEST(ResultJson, TraceIsColumns) {
+  const std::vector<ehatune::TracePoint> trace{{0.0, 0.01, 0.0, 10.0, 0.01},
+                                               {0.001, 0.01, 0.002, 9.5, 0.008},
+                                               {0.002, 0.01, 0.004, -3.0, 0.006}};
+  const json j = ehatune::spec::trace_to_json(trace);
+  EXPECT_EQ(keys_of(j), (std::set<std::string>{"t", "x_r", "x_p", "u", "e"}));
+  EXPECT_EQ(j["t"], (json{0.0, 0.001, 0.002}));
+  EXPECT_EQ(j["x_r"], (json{0.01, 0.01, 0.01}));
+  EXPECT_EQ(j["x_p"], (json{0.0, 0.002, 0.004}));
+  EXPECT_EQ(j["u"], (json{10.0, 9.5, -3.0}));
+  EXPECT_EQ(j["e"], (json{0.01, 0.008, 0.006}));
+  const json empty = ehatune::spec::trace_to_json({});
+  for (const char* column : {"t", "x_r", "x_p", "u", "e"}) {
+    EXPECT_TRUE(empty[column].is_array()) << column;
+    EXPECT_TRUE(empty[column].empty()) << column;
+  }
+}
+
+TEST(ResultJson, GainsInBothForms) {
+  ehatune::ControllerParams p;
+  p.type = ehatune::ControllerType::smc_pid;
+  p.gains = {1020.0, 6.8e4, 3.876};
+  p.smc = {12.0, 3.0, 0.5};
+  const json j = ehatune::spec::gains_to_json(p);
+  EXPECT_EQ(j["controller"], "smc_pid");
+  EXPECT_EQ(j["kp"].get<double>(), 1020.0);
+  EXPECT_EQ(j["ki"].get<double>(), 6.8e4);
+  EXPECT_EQ(j["kd"].get<double>(), 3.876);
+  EXPECT_EQ(j["lambda"].get<double>(), 12.0);
+  EXPECT_EQ(j["k_s"].get<double>(), 3.0);
+  EXPECT_EQ(j["phi"].get<double>(), 0.5);
+  EXPECT_EQ(j["standard"]["kp"].get<double>(), 1020.0);
+  EXPECT_DOUBLE_EQ(j["standard"]["ti"].get<double>(), 1020.0 / 6.8e4);
+  EXPECT_DOUBLE_EQ(j["standard"]["td"].get<double>(), 3.876 / 1020.0);
+
+  // No integral action: ti is infinite, written as null (JSON has no infinity).
+  p.type = ehatune::ControllerType::pid;
+  p.gains = {800.0, 0.0, 2.0};
+  const json pd = ehatune::spec::gains_to_json(p);
+  EXPECT_EQ(pd["controller"], "pid");
+  EXPECT_TRUE(pd["standard"]["ti"].is_null());
+  EXPECT_DOUBLE_EQ(pd["standard"]["td"].get<double>(), 2.0 / 800.0);
+  EXPECT_EQ(json::parse(pd.dump()), pd);  // valid JSON text
+
+  // kp = 0 has no standard form.
+  p.gains = {0.0, 5.0, 1.0};
+  EXPECT_TRUE(ehatune::spec::gains_to_json(p)["standard"].is_null());
+}
+
+TEST(ResultJson, IterationReportNamesGbest) {
+  const ehatune::ParameterMapping mapping(
+      {ehatune::TunedDimension{ehatune::TunedParameter::kp, 10.0, 3000.0, true},
+       ehatune::TunedDimension{ehatune::TunedParameter::ki, 0.0, 1e5, false},
+       ehatune::TunedDimension{ehatune::TunedParameter::phi, 0.1, 100.0, false}});
+  ehatune::IterationReport r;
+  r.iteration = 4;
+  r.evaluations = 120;
+  r.gbest_position = {3.0, 5000.0, 7.5};  // kp in log10 coordinates
+  r.gbest_cost = 0.0052;
+  r.gbest_status = SimStatus::ok;
+  r.best_cost = 0.0053;
+  r.mean_cost = std::nullopt;
+  r.failed = 30;
+  r.diversity = 0.125;
+  const json j = ehatune::spec::to_json(r, mapping);
+  EXPECT_EQ(keys_of(j), (std::set<std::string>{"iteration", "evaluations", "gbest", "gbest_cost",
+                                               "gbest_status", "best_cost", "mean_cost", "failed",
+                                               "diversity"}));
+  EXPECT_EQ(j["iteration"], 4);
+  EXPECT_EQ(j["evaluations"], 120);
+  EXPECT_EQ(keys_of(j["gbest"]), (std::set<std::string>{"kp", "ki", "phi"}));
+  EXPECT_NEAR(j["gbest"]["kp"].get<double>(), 1000.0, 1e-9);  // 10^3, parameter value
+  EXPECT_EQ(j["gbest"]["ki"].get<double>(), 5000.0);
+  EXPECT_EQ(j["gbest"]["phi"].get<double>(), 7.5);
+  EXPECT_EQ(j["gbest_cost"].get<double>(), 0.0052);
+  EXPECT_EQ(j["gbest_status"], "ok");
+  EXPECT_EQ(j["best_cost"].get<double>(), 0.0053);
+  EXPECT_TRUE(j["mean_cost"].is_null());  // every evaluation failed
+  EXPECT_EQ(j["failed"], 30);
+  EXPECT_EQ(j["diversity"].get<double>(), 0.125);
+
+  r.mean_cost = 0.006;
+  r.gbest_status = SimStatus::stroke_limit;
+  const json k = ehatune::spec::to_json(r, mapping);
+  EXPECT_EQ(k["mean_cost"].get<double>(), 0.006);
+  EXPECT_EQ(k["gbest_status"], "stroke_limit");
+  // candidate_to_json is the same naming.
+  EXPECT_EQ(ehatune::spec::candidate_to_json(mapping, r.gbest_position), j["gbest"]);
+}
+
+TEST(ResultJson, ZieglerNichols) {
+  const json found = ehatune::spec::to_json(ehatune::ziegler_nichols_rows(1700.0, 0.03));
+  EXPECT_TRUE(found["found"].get<bool>());
+  EXPECT_EQ(found["ku"].get<double>(), 1700.0);
+  EXPECT_EQ(found["tu"].get<double>(), 0.03);
+  EXPECT_DOUBLE_EQ(found["kp"].get<double>(), 0.6 * 1700.0);
+  EXPECT_DOUBLE_EQ(found["ti"].get<double>(), 0.015);
+  EXPECT_DOUBLE_EQ(found["td"].get<double>(), 0.00375);
+  EXPECT_EQ(keys_of(found["rows"]), (std::set<std::string>{"p", "pi", "pid"}));
+  EXPECT_TRUE(found["rows"]["p"]["ti"].is_null());  // P row: no integral action
+  EXPECT_EQ(found["rows"]["p"]["ki"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(found["rows"]["pid"]["ki"].get<double>(), 0.6 * 1700.0 / 0.015);
+  EXPECT_DOUBLE_EQ(found["rows"]["pid"]["kd"].get<double>(), 0.6 * 1700.0 * 0.00375);
+
+  ehatune::ZieglerNicholsResult none;
+  none.message = "no sustained oscillation below max_gain";
+  none.simulations = 9;
+  const json missing = ehatune::spec::to_json(none);
+  EXPECT_FALSE(missing["found"].get<bool>());
+  EXPECT_EQ(missing["message"], none.message);
+  EXPECT_EQ(missing["simulations"], 9);
+  EXPECT_FALSE(missing.contains("ku"));
+}
+
+TEST(ResultJson, SimulationAndTuningOutcomes) {
+  const ehatune::JobSpec spec = ehatune::spec::parse_job_spec_text(
+      R"({"simulation": {"duration": 0.02, "trace_points": 10},
+          "tuner": {"particles": 3, "iterations": 2}})");
+  const ehatune::SimulationOutcome sim = ehatune::run_simulation(spec);
+  const json s = ehatune::spec::to_json(sim);
+  EXPECT_EQ(keys_of(s), (std::set<std::string>{"status", "message", "time_reached", "plant_steps",
+                                               "gains", "cost", "metrics", "trace"}));
+  EXPECT_EQ(s["status"], "ok");
+  EXPECT_EQ(s["plant_steps"], 2000);
+  EXPECT_EQ(s["metrics"]["samples"], 20);
+  EXPECT_EQ(s["cost"].get<double>(), sim.result.metrics.rmse);
+  EXPECT_LE(s["trace"]["t"].size(), 10U);
+  EXPECT_EQ(s["gains"]["kp"].get<double>(), 1020.0);
+
+  ehatune::TuningControl control;
+  control.threads = 1;
+  const ehatune::TuningOutcome tuned = ehatune::run_tuning(spec, control);
+  const json t = ehatune::spec::to_json(tuned, spec);
+  for (const char* key :
+       {"method", "stop_reason", "gains", "cost", "status", "message", "metrics", "trace",
+        "history", "evaluations", "elapsed_seconds", "iterations", "gbest_cost", "gbest_status"}) {
+    EXPECT_TRUE(t.contains(key)) << key;
+  }
+  EXPECT_EQ(t["method"], "pso");
+  EXPECT_EQ(t["stop_reason"], "iterations");
+  EXPECT_EQ(t["history"].size(), 2U);
+  EXPECT_EQ(t["iterations"], 2);
+  EXPECT_EQ(t["evaluations"], 6);
+  EXPECT_EQ(keys_of(t["history"][1]["gbest"]), (std::set<std::string>{"kp", "ki", "kd"}));
+  EXPECT_FALSE(t.contains("ziegler_nichols"));
+  // The reported gains are gbest's.
+  EXPECT_EQ(t["gains"]["kp"], t["history"][1]["gbest"]["kp"]);
+  EXPECT_EQ(t["gbest_cost"], t["history"][1]["gbest_cost"]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// swarm state
+
+TEST(SwarmStateJson, InitialStateWithInfiniteCostsRoundTrips) {
+  const ParticleSwarm swarm(test_settings(), test_box());
+  const SwarmState s = swarm.initial_state();
+  ASSERT_EQ(s.iteration, 0U);
+  ASSERT_TRUE(std::isinf(s.pbest_costs[0]));
+  const json j = ehatune::spec::to_json(s);
+  // +inf has no JSON form: null, and back to +inf.
+  for (const json& c : j["pbest_costs"]) EXPECT_TRUE(c.is_null());
+  EXPECT_TRUE(j["gbest_cost"].is_null());
+  const SwarmState back = through_text(s);
+  expect_same_state(s, back);
+  for (double c : back.pbest_costs) EXPECT_TRUE(std::isinf(c) && c > 0.0);
+  EXPECT_TRUE(std::isinf(back.gbest_cost) && back.gbest_cost > 0.0);
+}
+
+TEST(SwarmStateJson, AwkwardDoublesAndWordsAreExact) {
+  SwarmState s;
+  s.iteration = 3;
+  s.evaluations = 6;
+  s.dimension = 3;
+  s.positions = {
+      0.1, 1.0 / 3.0, -0.0, 5e-324, std::numeric_limits<double>::max(), -2.2250738585072014e-308};
+  s.velocities = {
+      std::nextafter(1.0, 2.0), -std::nextafter(0.0, 1.0), 1e300, -1e-300, 123456789.12345678, 0.0};
+  s.pbest_positions = s.velocities;
+  s.pbest_costs = {kInf, 1.5e100};
+  s.pbest_status = {SimStatus::cancelled, SimStatus::diverged};
+  s.gbest_position = {std::sqrt(2.0), -std::sqrt(3.0), std::acos(-1.0)};
+  s.gbest_cost = 1.5e100;
+  s.gbest_status = SimStatus::stroke_limit;
+  s.rng = {{0U, 1U, std::numeric_limits<std::uint64_t>::max(), 0x8000000000000000ULL},
+           {0x0123456789ABCDEFULL, 42U, 7U, 0xFFFFFFFF00000000ULL}};
+  s.last_improvement = 2;
+  s.stall_reference_cost = 0.1 + 0.2;
+  const SwarmState back = through_text(s);
+  expect_same_state(s, back);
+  EXPECT_TRUE(std::signbit(back.positions[2]));  // -0.0 kept
+}
+
+TEST(SwarmStateJson, EveryIterationRoundTripsAndResumesBitIdentically) {
+  const ParticleSwarm swarm(test_settings(), test_box());
+  const TestProblem problem;
+  const BatchEvaluator evaluator(2);
+
+  // Uninterrupted run, keeping each state as JSON text.
+  std::vector<std::string> checkpoints;
+  std::vector<SwarmState> states;
+  ehatune::PsoRunControl control;
+  control.observer = [&](const ehatune::IterationReport&, const SwarmState& s) {
+    checkpoints.push_back(ehatune::spec::to_json(s).dump());
+    states.push_back(s);
+  };
+  const ehatune::PsoResult full = swarm.run(problem, evaluator, control);
+  ASSERT_EQ(full.history.size(), 12U);
+  ASSERT_EQ(checkpoints.size(), 12U);
+  bool saw_failure = false;
+  for (const auto& r : full.history) saw_failure = saw_failure || r.failed > 0;
+  EXPECT_TRUE(saw_failure) << "the test problem should produce some failed evaluations";
+
+  for (std::size_t k = 0; k < checkpoints.size(); ++k) {
+    SCOPED_TRACE("after iteration " + std::to_string(k + 1));
+    const SwarmState restored =
+        ehatune::spec::swarm_state_from_json(ehatune::spec::parse_json_text(checkpoints[k]));
+    expect_same_state(states[k], restored);
+  }
+
+  // Resume from iteration 0 (through JSON) and from the middle: the same run, bit for bit.
+  for (const std::size_t at : {std::size_t{0}, std::size_t{1}, std::size_t{5}, std::size_t{11}}) {
+    SCOPED_TRACE("resumed after iteration " + std::to_string(at));
+    ehatune::PsoRunControl resume;
+    resume.resume = at == 0 ? through_text(swarm.initial_state())
+                            : ehatune::spec::swarm_state_from_json(
+                                  ehatune::spec::parse_json_text(checkpoints[at - 1]));
+    const ehatune::PsoResult rest = swarm.run(problem, evaluator, resume);
+    expect_same_state(full.state, rest.state);
+    ASSERT_EQ(rest.history.size(), 12U - at);
+    for (std::size_t i = 0; i < rest.history.size(); ++i) {
+      const auto& a = full.history[at + i];
+      const auto& b = rest.history[i];
+      EXPECT_EQ(a.iteration, b.iteration);
+      EXPECT_TRUE(same_bits(a.gbest_cost, b.gbest_cost));
+      EXPECT_TRUE(same_bits(a.best_cost, b.best_cost));
+      EXPECT_TRUE(same_bits(a.gbest_position, b.gbest_position));
+      EXPECT_TRUE(same_bits(a.diversity, b.diversity));
+    }
+  }
+}
+
+TEST(SwarmStateJson, TuningJobResumesFromJsonBitIdentically) {
+  const ehatune::JobSpec spec = ehatune::spec::parse_job_spec_text(
+      R"({"simulation": {"duration": 0.02, "trace_points": 0},
+          "tuner": {"particles": 4, "iterations": 4, "log_scale": ["kp"], "seed": 99}})");
+  std::string checkpoint;
+  ehatune::TuningControl control;
+  control.threads = 2;
+  control.on_iteration = [&](const ehatune::IterationReport& r, const SwarmState& s) {
+    if (r.iteration == 2) checkpoint = ehatune::spec::to_json(s).dump();
+  };
+  const ehatune::TuningOutcome full = ehatune::run_tuning(spec, control);
+  ASSERT_FALSE(checkpoint.empty());
+  ehatune::TuningControl resume;
+  resume.threads = 1;
+  resume.resume = ehatune::spec::swarm_state_from_json(ehatune::spec::parse_json_text(checkpoint));
+  const ehatune::TuningOutcome rest = ehatune::run_tuning(spec, resume);
+  ASSERT_TRUE(full.swarm && rest.swarm);
+  expect_same_state(*full.swarm, *rest.swarm);
+  EXPECT_EQ(rest.history.size(), 2U);
+  EXPECT_EQ(full.best.controller.gains.kp, rest.best.controller.gains.kp);
+  EXPECT_EQ(full.best.evaluation.cost, rest.best.evaluation.cost);
+}
+
+TEST(SwarmStateJson, MalformedDocumentsNameTheirPath) {
+  const ParticleSwarm swarm(test_settings(), test_box());
+  const json good = ehatune::spec::to_json(swarm.initial_state());
+  ASSERT_NO_THROW((void)ehatune::spec::swarm_state_from_json(good));
+
+  struct Case {
+    std::string name;
+    json document;
+    std::string code;
+    std::string path;
+  };
+  const auto with = [&](const std::string& pointer, const json& value) {
+    json d = good;
+    d[json::json_pointer(pointer)] = value;
+    return d;
+  };
+  const auto without = [&](const std::string& key) {
+    json d = good;
+    d.erase(key);
+    return d;
+  };
+  json extra = good;
+  extra["colour"] = "blue";
+  const std::vector<Case> cases{
+      {"not an object", json::array(), "wrong_type", ""},
+      {"unknown key", extra, "unknown_key", "/colour"},
+      {"missing positions", without("positions"), "missing_key", "/positions"},
+      {"positions not an array", with("/positions", 5), "wrong_type", "/positions"},
+      {"position not a number", with("/positions/1", "x"), "wrong_type", "/positions/1"},
+      {"infinite velocity", with("/velocities/2", kInf), "invalid_value", "/velocities/2"},
+      {"cost not a number", with("/pbest_costs/0", true), "wrong_type", "/pbest_costs/0"},
+      {"unknown status", with("/pbest_status/3", "exploded"), "invalid_value", "/pbest_status/3"},
+      {"status not a string", with("/pbest_status/0", 1), "wrong_type", "/pbest_status/0"},
+      {"missing statuses", without("pbest_status"), "wrong_type", "/pbest_status"},
+      {"unknown gbest status", with("/gbest_status", "meh"), "invalid_value", "/gbest_status"},
+      {"negative iteration", with("/iteration", -1), "out_of_range", "/iteration"},
+      {"fractional evaluations", with("/evaluations", 2.5), "wrong_type", "/evaluations"},
+      {"missing rng", without("rng"), "wrong_type", "/rng"},
+      {"rng of three words", with("/rng/1", json{1, 2, 3}), "wrong_type", "/rng/1"},
+      {"negative rng word", with("/rng/0/2", -5), "wrong_type", "/rng/0/2"},
+      {"fractional rng word", with("/rng/0/0", 0.5), "wrong_type", "/rng/0/0"},
+      {"string gbest cost", with("/gbest_cost", "inf"), "wrong_type", "/gbest_cost"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    try {
+      (void)ehatune::spec::swarm_state_from_json(c.document);
+      ADD_FAILURE() << "accepted";
+    } catch (const SpecError& e) {
+      EXPECT_EQ(e.code(), c.code);
+      EXPECT_EQ(e.path(), c.path);
+      EXPECT_NE(std::string(e.what()).find(c.path.empty() ? "/" : c.path), std::string::npos)
+          << e.what();
+    }
+  }
+  // Text beyond the range of a double.
+  try {
+    (void)ehatune::spec::parse_json_text(R"({"positions": [1, 1e400]})");
+    ADD_FAILURE() << "accepted";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.path(), "/positions/1");
+  }
+  // A well-formed document whose state does not fit the swarm (one particle short) is refused by
+  // the core when resuming.
+  SwarmState other = swarm.initial_state();
+  other.rng.pop_back();
+  ehatune::PsoRunControl resume;
+  resume.resume = through_text(other);
+  const TestProblem problem;
+  EXPECT_THROW((void)swarm.run(problem, BatchEvaluator(1), resume), std::invalid_argument);
+}
+
+}  // namespace
