@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -554,6 +555,7 @@ const std::vector<BadSpec>& bad_specs() {
 
 TEST(JobSpecErrors, TableHasEnoughCases) {
   EXPECT_GE(bad_specs().size(), 35U);
+  std::printf("measured: %zu bad specs in the table\n", bad_specs().size());
 }
 
 TEST(JobSpecErrors, EveryBadSpecNamesItsPathAndCode) {
@@ -630,6 +632,14 @@ TEST(JobSpecErrors, NestingLimitIsSixtyFourLevels) {
     ADD_FAILURE() << "65 levels accepted";
   } catch (const SpecError& e) {
     EXPECT_EQ(e.path(), "");
+  }
+  // Past the depth limit the nesting error wins over a number error.
+  try {
+    (void)ehatune::spec::parse_json_text("[" + nested_arrays(65) + ", 1e400]");
+    ADD_FAILURE() << "accepted";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.path(), "");
+    EXPECT_NE(std::string(e.what()).find("nested"), std::string::npos) << e.what();
   }
   // Far too deep: rejected without building (or recursing through) the document.
   EXPECT_THROW((void)ehatune::spec::parse_json_text(nested_arrays(200000)), SpecError);

@@ -603,7 +603,9 @@ json parse_json_text(std::string_view text) {
     // parsing (out_of_range.406) instead of producing infinity.
     std::string what = e.what();
     if (const auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
-    fail("invalid_value", pointer.next_value_path(), "expected a finite number (" + what + ")");
+    if (!too_deep) {  // past the depth limit the pointer is no longer tracked
+      fail("invalid_value", pointer.next_value_path(), "expected a finite number (" + what + ")");
+    }
   }
   if (too_deep)
     fail("invalid_value", "", "JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");

@@ -73,6 +73,9 @@ SwarmState swarm_state_from_json(const json& document) {
   ObjectReader r(document, "");
   constexpr auto kMax = std::numeric_limits<std::uint64_t>::max();
   SwarmState s;
+  for (const char* key : {"iteration", "evaluations", "dimension", "pbest_status", "rng"}) {
+    if (!r.has(key)) fail("missing_key", r.child(key), "required");
+  }
   s.iteration = r.integer("iteration", 0, 0, kMax);
   s.evaluations = r.integer("evaluations", 0, 0, kMax);
   s.dimension = r.integer("dimension", 0, 0, kMax);

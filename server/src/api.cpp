@@ -1,0 +1,434 @@
+#include "api.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <future>
+#include <set>
+
+#include "ehatune/server/openapi.hpp"
+#include "ehatune/server/routes.hpp"
+#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/spec/result_json.hpp"
+#include "job_json.hpp"
+
+namespace ehatune::server::detail {
+
+using nlohmann::json;
+
+namespace {
+
+TimePoint now() { return std::chrono::system_clock::now(); }
+
+constexpr std::size_t kMaxPageSize = 100;
+constexpr std::size_t kMaxIdempotencyKey = 255;
+/// How long an event stream waits for news before it looks again (and a shutdown is noticed).
+constexpr std::chrono::milliseconds kStreamPoll{250};
+/// An event stream with no news sends a comment this often, so proxies keep it open.
+constexpr std::chrono::seconds kStreamHeartbeat{15};
+
+/// Rejects query parameters other than `known`.
+void only_params(const httplib::Request& req, std::initializer_list<std::string_view> known) {
+  for (const auto& [name, value] : req.params) {
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      std::string list;
+      for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
+      throw ApiError(400, "unknown_parameter",
+                     "unknown query parameter \"" + name + "\"" +
+                         (list.empty() ? std::string(" (this endpoint takes none)")
+                                       : " (known: " + list + ")"),
+                     "query:" + name);
+    }
+  }
+}
+
+/// A non-negative integer query parameter in [lo, hi], `fallback` when absent.
+std::size_t count_param(const httplib::Request& req, const std::string& name,
+                        std::size_t fallback, std::size_t lo, std::size_t hi) {
+  if (!req.has_param(name)) return fallback;
+  const std::string text = req.get_param_value(name);
+  std::size_t v = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || v < lo || v > hi) {
+    throw ApiError(400, "invalid_parameter",
+                   "query parameter \"" + name + "\" must be an integer in [" +
+                       std::to_string(lo) + ", " + std::to_string(hi) + "], got \"" + text + "\"",
+                   "query:" + name);
+  }
+  return v;
+}
+
+/// The media type of a Content-Type value, lower case, without parameters.
+std::string media_type(const std::string& content_type) {
+  std::string type = content_type.substr(0, content_type.find(';'));
+  type.erase(0, type.find_first_not_of(" \t"));
+  type.erase(type.find_last_not_of(" \t") + 1);
+  std::transform(type.begin(), type.end(), type.begin(),
+                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  return type;
+}
+
+/// The Idempotency-Key header: empty when absent; 1-255 visible ASCII characters otherwise.
+std::string idempotency_key(const httplib::Request& req) {
+  if (!req.has_header("Idempotency-Key")) return {};
+  const std::string key = req.get_header_value("Idempotency-Key");
+  const bool visible = std::all_of(key.begin(), key.end(), [](char ch) {
+    return static_cast<unsigned char>(ch) > 0x20 && static_cast<unsigned char>(ch) < 0x7f;
+  });
+  if (key.empty() || key.size() > kMaxIdempotencyKey || !visible) {
+    throw ApiError(400, "invalid_header",
+                   "Idempotency-Key must be 1 to " + std::to_string(kMaxIdempotencyKey) +
+                       " visible ASCII characters",
+                   "header:Idempotency-Key");
+  }
+  return key;
+}
+
+std::string retry_after(const ServerConfig& config) {
+  return std::to_string(config.retry_after_seconds);
+}
+
+/// One server-sent event.
+std::string sse_event(const std::string& event, const json& data,
+                      std::optional<std::size_t> id = {}) {
+  std::string out;
+  if (id) out += "id: " + std::to_string(*id) + "\n";
+  out += "event: " + event + "\ndata: ";
+  out += data.dump(-1, ' ', false, json::error_handler_t::replace);
+  out += "\n\n";
+  return out;
+}
+
+/// Checks that a synchronous request stays within the synchronous budget.
+void check_sync_budget(double plant_steps, double limit, const std::string& what) {
+  if (plant_steps > limit) {
+    throw ApiError(400, "over_limit",
+                   what + " takes " + std::to_string(static_cast<long long>(plant_steps)) +
+                       " RK4 steps; synchronous requests are limited to " +
+                       std::to_string(static_cast<long long>(limit)) +
+                       " (shorten /simulation/duration, raise /simulation/step, or submit a job)",
+                   "/simulation/step");
+  }
+}
+
+}  // namespace
+
+void send_json(httplib::Response& res, int status, const json& body) {
+  res.status = status;
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+}
+
+void send_error(httplib::Response& res, const ApiError& error) {
+  for (const auto& [name, value] : error.headers()) res.set_header(name, value);
+  send_json(res, error.status(), error_body(error.code(), error.what(), error.path()));
+}
+
+JobSummary Api::existing_job(const httplib::Request& req) const {
+  const std::string id = req.matches[1];
+  auto job = c_.jobs->find(id);
+  if (!job) throw ApiError(404, "job_not_found", "no job \"" + id + "\"");
+  return std::move(*job);
+}
+
+std::string Api::json_body(const httplib::Request& req, httplib::Response& res,
+                           const httplib::ContentReader& reader) const {
+  const std::size_t limit = c_.config->max_body_bytes;
+  std::string body;
+  bool over = false;
+  const bool complete = reader([&](const char* data, std::size_t size) {
+    if (body.size() + size > limit) {
+      over = true;
+      return false;
+    }
+    body.append(data, size);
+    return true;
+  });
+  if (!complete) {
+    res.set_header("Connection", "close");  // the rest of the body was not read
+    if (over || res.status == 413) {
+      throw ApiError(413, "payload_too_large",
+                     "the request body exceeds the limit of " + std::to_string(limit) + " bytes");
+    }
+    throw ApiError(400, "bad_request", "the request body could not be read");
+  }
+  if (media_type(req.get_header_value("Content-Type")) != "application/json") {
+    throw ApiError(415, "unsupported_media_type",
+                   "the body must be JSON: send Content-Type: application/json (got \"" +
+                       req.get_header_value("Content-Type") + "\")",
+                   "header:Content-Type");
+  }
+  return body;
+}
+
+json Api::run_sync(SyncRunner::Work work) const {
+  if (c_.stopping()) {
+    throw ApiError(503, "shutting_down", "the service is shutting down", "",
+                   {{"Retry-After", retry_after(*c_.config)}});
+  }
+  std::optional<json> answer;
+  try {
+    answer = c_.sync->run(std::move(work));
+  } catch (const std::future_error&) {  // abandoned by a shutdown
+    throw ApiError(503, "shutting_down", "the service is shutting down", "",
+                   {{"Retry-After", retry_after(*c_.config)}});
+  }
+  if (!answer) {
+    throw ApiError(429, "too_many_requests",
+                   "all synchronous workers are busy; retry later or submit a job", "",
+                   {{"Retry-After", retry_after(*c_.config)}});
+  }
+  return std::move(*answer);
+}
+
+// ---------------------------------------------------------------------------------------------
+// jobs
+
+void Api::create_job(const httplib::Request& req, httplib::Response& res,
+                     const httplib::ContentReader& reader) {
+  only_params(req, {});
+  const std::string body = json_body(req, res, reader);
+  const std::string key = idempotency_key(req);
+  const JobSpec spec = spec::parse_job_spec_text(body, c_.config->limits);
+  try {
+    const SubmitResult r = c_.jobs->submit(spec, key);
+    res.set_header("Location", "/v1/jobs/" + r.job.id);
+    send_json(res, r.created ? 201 : 200, job_to_json(r.job, true, now()));
+  } catch (const SubmitRejected& e) {
+    switch (e.reason()) {
+      case SubmitRejected::Reason::queue_full:
+        throw ApiError(429, "queue_full", e.what(), "", {{"Retry-After", retry_after(*c_.config)}});
+      case SubmitRejected::Reason::idempotency_conflict:
+        throw ApiError(422, "idempotency_key_reused", e.what(), "header:Idempotency-Key");
+      case SubmitRejected::Reason::shutting_down:
+        throw ApiError(503, "shutting_down", e.what(), "",
+                       {{"Retry-After", retry_after(*c_.config)}});
+    }
+    throw;
+  }
+}
+
+void Api::list_jobs(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {"status", "limit", "cursor"});
+  JobQuery query;
+  query.limit = count_param(req, "limit", 20, 1, kMaxPageSize);
+  std::string status_text;
+  if (req.has_param("status")) {
+    status_text = req.get_param_value("status");
+    query.status = job_status_from_string(status_text);
+    if (!query.status) {
+      throw ApiError(400, "invalid_parameter",
+                     "unknown status \"" + status_text +
+                         "\" (known: queued, running, succeeded, failed, cancelled)",
+                     "query:status");
+    }
+  }
+  if (req.has_param("cursor")) {
+    const std::string cursor = req.get_param_value("cursor");
+    query.before_sequence = job_sequence(cursor);
+    if (!query.before_sequence) {
+      throw ApiError(400, "invalid_parameter",
+                     "cursor must be a job id from a previous page's next link, got \"" + cursor +
+                         "\"",
+                     "query:cursor");
+    }
+  }
+  const JobPage page = c_.jobs->list(query);
+  const TimePoint t = now();
+  json jobs = json::array();
+  for (const JobSummary& j : page.jobs) jobs.push_back(job_to_json(j, false, t));
+  json next = nullptr;
+  if (page.more && !page.jobs.empty()) {
+    std::string link = "/v1/jobs?limit=" + std::to_string(query.limit);
+    if (query.status) link += "&status=" + status_text;
+    link += "&cursor=" + page.jobs.back().id;
+    next = link;
+  }
+  send_json(res, 200, json{{"jobs", jobs}, {"next", next}});
+}
+
+void Api::get_job(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  send_json(res, 200, job_to_json(existing_job(req), true, now()));
+}
+
+void Api::cancel_job(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  const std::string id = existing_job(req).id;
+  const CancelResult r = c_.jobs->cancel(id);
+  const JobSummary job = *c_.jobs->find(id);
+  switch (r) {
+    case CancelResult::not_found:
+      throw ApiError(404, "job_not_found", "no job \"" + id + "\"");
+    case CancelResult::cancelled:
+      send_json(res, 200, job_to_json(job, true, now()));
+      return;
+    case CancelResult::requested:
+      send_json(res, 202, job_to_json(job, true, now()));
+      return;
+    case CancelResult::already_finished:
+      if (job.status == JobStatus::cancelled) {
+        send_json(res, 200, job_to_json(job, true, now()));
+        return;
+      }
+      throw ApiError(409, "job_finished",
+                     id + " already ended " + std::string(to_string(job.status)) +
+                         "; there is nothing to cancel");
+  }
+}
+
+void Api::job_history(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {"since"});
+  const std::size_t since = count_param(req, "since", 0, 0, 1'000'000'000);
+  // Status before history: once finished, the history read after it is complete.
+  const JobSummary job = existing_job(req);
+  const auto entries = c_.jobs->history(job.id, since);
+  json history = json::array();
+  std::size_t next = since;
+  for (const json& e : *entries) {
+    history.push_back(e);
+    next = e.at("iteration").get<std::size_t>();
+  }
+  send_json(res, 200,
+            json{{"id", job.id},
+                 {"status", to_string(job.status)},
+                 {"since", since},
+                 {"next_since", next},
+                 {"iterations", job.progress.iterations},
+                 {"history", history}});
+}
+
+void Api::job_result(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  const JobSummary job = existing_job(req);
+  if (!is_finished(job.status)) {
+    throw ApiError(409, "job_not_finished",
+                   job.id + " is " + std::string(to_string(job.status)) +
+                       "; its result is available once it has finished",
+                   "", {{"Retry-After", "1"}});
+  }
+  auto result = c_.jobs->result(job.id);
+  if (!result) {
+    throw ApiError(409, "no_result",
+                   job.id + " ended " + std::string(to_string(job.status)) +
+                       (job.error ? ": " + job.error->message : std::string(" before it ran")) +
+                       "; it has no result");
+  }
+  send_json(res, 200, *result);
+}
+
+void Api::job_events(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {"since"});
+  std::size_t since = count_param(req, "since", 0, 0, 1'000'000'000);
+  if (req.has_header("Last-Event-ID")) {
+    const std::string last = req.get_header_value("Last-Event-ID");
+    std::size_t v = 0;
+    const auto [ptr, ec] = std::from_chars(last.data(), last.data() + last.size(), v);
+    if (ec != std::errc() || ptr != last.data() + last.size()) {
+      throw ApiError(400, "invalid_header", "Last-Event-ID must be an iteration number",
+                     "header:Last-Event-ID");
+    }
+    since = std::max(since, v);
+  }
+  const std::string id = existing_job(req).id;
+
+  struct Stream {
+    std::size_t since;
+    std::chrono::steady_clock::time_point last_write = std::chrono::steady_clock::now();
+  };
+  auto stream = std::make_shared<Stream>(Stream{since});
+  JobManager* jobs = c_.jobs;
+  res.set_header("Cache-Control", "no-cache");
+  res.set_chunked_content_provider(
+      "text/event-stream", [jobs, id, stream](std::size_t, httplib::DataSink& sink) {
+        const std::uint64_t seen = jobs->version();
+        // Status before history: once finished, the history read after it is complete.
+        const std::optional<JobSummary> job = jobs->find(id);
+        const auto entries = jobs->history(id, stream->since);
+        std::string chunk;
+        for (const json& e : *entries) {
+          stream->since = e.at("iteration").get<std::size_t>();
+          chunk += sse_event("iteration", e, stream->since);
+        }
+        const bool finished = is_finished(job->status);
+        if (finished) chunk += sse_event("end", job_to_json(*job, false, now()));
+        const auto t = std::chrono::steady_clock::now();
+        if (chunk.empty() && t - stream->last_write >= kStreamHeartbeat) chunk = ": keep-alive\n\n";
+        if (!chunk.empty()) {
+          if (!sink.write(chunk.data(), chunk.size())) return false;
+          stream->last_write = t;
+        }
+        if (finished) {
+          sink.done();
+          return true;
+        }
+        jobs->wait_for_change(seen, kStreamPoll);
+        return true;
+      });
+}
+
+// ---------------------------------------------------------------------------------------------
+// synchronous runs
+
+void Api::simulate(const httplib::Request& req, httplib::Response& res,
+                   const httplib::ContentReader& reader) {
+  only_params(req, {});
+  const JobSpec spec = spec::parse_job_spec_text(json_body(req, res, reader), c_.config->limits);
+  check_sync_budget(plant_steps_per_simulation(spec), c_.config->sync_max_plant_steps,
+                    "the simulation");
+  const CancelToken cancel = c_.sync_cancel;
+  std::atomic<std::uint64_t>* steps = c_.sync_plant_steps;
+  send_json(res, 200, run_sync([spec, cancel, steps] {
+              const SimulationOutcome outcome = run_simulation(spec, cancel);
+              *steps += outcome.result.plant_steps;
+              return spec::to_json(outcome);  // what `ehatune simulate` prints
+            }));
+}
+
+void Api::ziegler_nichols(const httplib::Request& req, httplib::Response& res,
+                          const httplib::ContentReader& reader) {
+  only_params(req, {});
+  const JobSpec spec = spec::parse_job_spec_text(json_body(req, res, reader), c_.config->limits);
+  // Bracketing and bisection take at most 64 runs (plant_steps_per_job of a ZN job).
+  JobSpec zn = spec;
+  zn.tuner.method = TuningMethod::ziegler_nichols;
+  check_sync_budget(plant_steps_per_job(zn), c_.config->sync_max_plant_steps,
+                    "the Ziegler-Nichols experiment (at most 64 runs)");
+  std::atomic<std::uint64_t>* steps = c_.sync_plant_steps;
+  send_json(res, 200, run_sync([spec, steps] {
+              const ZieglerNicholsResult zn_result = run_ziegler_nichols(spec);
+              *steps += zn_result.plant_steps;
+              return spec::to_json(zn_result);
+            }));
+}
+
+// ---------------------------------------------------------------------------------------------
+// operations
+
+void Api::healthz(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  send_json(res, 200, json{{"status", "ok"}});
+}
+
+void Api::readyz(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  if (c_.stopping() || !c_.jobs->accepting()) {
+    throw ApiError(503, "not_ready", "the service is shutting down");
+  }
+  send_json(res, 200, json{{"status", "ready"}});
+}
+
+void Api::metrics(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  ManagerStats stats = c_.jobs->stats();
+  stats.plant_steps_total += c_.sync_plant_steps->load();
+  res.status = 200;
+  res.set_content(render_job_metrics(stats) + c_.metrics->render(),
+                  "text/plain; version=0.0.4; charset=utf-8");
+}
+
+void Api::openapi(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  res.status = 200;
+  res.set_content(std::string(openapi_document()), "application/json");
+}
+
+}  // namespace ehatune::server::detail

@@ -1,0 +1,70 @@
+#pragma once
+// The HTTP handlers: each reads and checks its request, calls the job manager or the synchronous
+// runner, and writes JSON. They throw ApiError or spec::SpecError for bad requests; the service
+// turns those (and anything unexpected) into the JSON error shape.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <httplib.h>
+#include <string>
+
+#include "api_error.hpp"
+#include "ehatune/core/cancel_token.hpp"
+#include "ehatune/server/config.hpp"
+#include "ehatune/server/http_metrics.hpp"
+#include "ehatune/server/job_manager.hpp"
+#include "ehatune/server/sync_runner.hpp"
+
+namespace ehatune::server::detail {
+
+/// What the handlers work with; all owned by the service.
+struct ApiContext {
+  const ServerConfig* config = nullptr;
+  JobManager* jobs = nullptr;
+  SyncRunner* sync = nullptr;
+  const HttpMetrics* metrics = nullptr;
+  CancelToken sync_cancel;                           ///< raised at shutdown
+  std::atomic<std::uint64_t>* sync_plant_steps = nullptr;
+  std::function<bool()> stopping;                    ///< the service is shutting down
+};
+
+class Api {
+ public:
+  explicit Api(ApiContext context) : c_(std::move(context)) {}
+
+  void create_job(const httplib::Request& req, httplib::Response& res,
+                  const httplib::ContentReader& body);
+  void list_jobs(const httplib::Request& req, httplib::Response& res);
+  void get_job(const httplib::Request& req, httplib::Response& res);
+  void cancel_job(const httplib::Request& req, httplib::Response& res);
+  void job_history(const httplib::Request& req, httplib::Response& res);
+  void job_result(const httplib::Request& req, httplib::Response& res);
+  void job_events(const httplib::Request& req, httplib::Response& res);
+  void simulate(const httplib::Request& req, httplib::Response& res,
+                const httplib::ContentReader& body);
+  void ziegler_nichols(const httplib::Request& req, httplib::Response& res,
+                       const httplib::ContentReader& body);
+  void healthz(const httplib::Request& req, httplib::Response& res);
+  void readyz(const httplib::Request& req, httplib::Response& res);
+  void metrics(const httplib::Request& req, httplib::Response& res);
+  void openapi(const httplib::Request& req, httplib::Response& res);
+
+ private:
+  /// The job named by the path, or ApiError 404.
+  JobSummary existing_job(const httplib::Request& req) const;
+  /// Reads a JSON body within the size limit (413), checks its media type (415).
+  std::string json_body(const httplib::Request& req, httplib::Response& res,
+                        const httplib::ContentReader& body) const;
+  /// Runs synchronous work on the SyncRunner (429 when it is busy).
+  nlohmann::json run_sync(SyncRunner::Work work) const;
+
+  ApiContext c_;
+};
+
+/// Sends `body` as JSON with `status`.
+void send_json(httplib::Response& res, int status, const nlohmann::json& body);
+/// Sends the error shape with the error's status and headers.
+void send_error(httplib::Response& res, const ApiError& error);
+
+}  // namespace ehatune::server::detail
