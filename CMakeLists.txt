@@ -15,10 +15,13 @@ option(EHATUNE_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
 
 # Warnings for every target of the project; errors when asked (CI).
 add_library(ehatune_warnings INTERFACE)
-target_compile_options(ehatune_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-                       -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast)
+# Build tree only (the target is exported as a link-only dependency of the installed static
+# libraries, and must not impose these on a lab tool); the C++-only ones only on C++ sources.
+target_compile_options(ehatune_warnings INTERFACE
+  "$<BUILD_INTERFACE:-Wall;-Wextra;-Wpedantic;-Wshadow;-Wconversion;-Wno-sign-conversion>"
+  "$<BUILD_INTERFACE:$<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor;-Wold-style-cast>>")
 if(EHATUNE_WARNINGS_AS_ERRORS)
-  target_compile_options(ehatune_warnings INTERFACE -Werror)
+  target_compile_options(ehatune_warnings INTERFACE $<BUILD_INTERFACE:-Werror>)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -28,6 +31,8 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(spec)
+add_subdirectory(server)
+add_subdirectory(client)
 add_subdirectory(cli)
 
 if(EHATUNE_BUILD_TESTS)

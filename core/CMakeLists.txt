@@ -23,3 +23,9 @@ target_include_directories(ehatune_core PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(ehatune_core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb ehatune_warnings)
 set_target_properties(ehatune_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Installed with the client (client/CMakeLists.txt writes the `ehatune` CMake package).
+include(GNUInstallDirs)
+set_target_properties(ehatune_core PROPERTIES EXPORT_NAME core)
+install(TARGETS ehatune_core EXPORT ehatuneTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,8 +1,63 @@
 #!/usr/bin/env bash
-# The main job: installs what is missing, builds (Release), and runs the paper's experiment on the
-# reference rig (ZN tuning, PSO tuning of the SMC's PID surface, Tables I and II).
+# The main job: installs what is missing, builds (Release), starts the tuning service on its
+# embedded default (in-memory job store) on a free loopback port, and runs the paper's experiment
+# on the reference rig THROUGH the service with the CLI: Ziegler-Nichols, the PSO job followed
+# with a live progress bar, then Tables I and II. Stops the service at the end.
+#
+# Options are those of `ehatune paper` (--json, --seed S, --no-warm-start, --quiet); --threads N
+# sizes the service's worker pool.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
 ehatune_install_missing
 ehatune_build -DEHATUNE_BUILD_TESTS=OFF -DEHATUNE_BUILD_BENCHMARKS=OFF
-exec "$EHATUNE_BUILD/cli/ehatune" paper "$@"
+ehatune="$EHATUNE_BUILD/cli/ehatune"
+
+serve_args=()
+paper_args=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --threads) serve_args+=(--threads "${2:?--threads needs a value}"); shift 2 ;;
+    --threads=*) serve_args+=("$1"); shift ;;
+    *) paper_args+=("$1"); shift ;;
+  esac
+done
+
+run_dir=$(mktemp -d "${TMPDIR:-/tmp}/ehatune_main_XXXXXX")
+server_pid=""
+stop_server() {
+  if [ -n "$server_pid" ] && kill -0 "$server_pid" 2>/dev/null; then
+    kill -TERM "$server_pid" 2>/dev/null || true
+    wait "$server_pid" 2>/dev/null || true
+  fi
+  rm -rf "$run_dir"
+}
+trap stop_server EXIT
+
+# Port 0: the service binds a free port and prints it on its first line. Its access log (one JSON
+# line per request) goes to a file, not to the terminal.
+"$ehatune" serve --host 127.0.0.1 --port 0 "${serve_args[@]}" \
+  > "$run_dir/serve.out" 2> "$run_dir/access.log" &
+server_pid=$!
+url=""
+for _ in $(seq 100); do
+  url=$(grep -o 'http://127\.0\.0\.1:[0-9]*' "$run_dir/serve.out" || true)
+  [ -n "$url" ] && break
+  kill -0 "$server_pid" 2>/dev/null || break
+  sleep 0.1
+done
+if [ -z "$url" ]; then
+  cat "$run_dir/serve.out" "$run_dir/access.log" >&2
+  echo "main.sh: ehatune serve did not start" >&2
+  exit 3
+fi
+ready=""
+for _ in $(seq 100); do
+  if curl -sf "$url/readyz" > /dev/null; then ready=1; break; fi
+  sleep 0.1
+done
+[ -n "$ready" ] || { echo "main.sh: $url/readyz never answered" >&2; exit 3; }
+echo "ehatune serve: $url (in-memory job store)" >&2
+
+rc=0
+"$ehatune" paper --url "$url" "${paper_args[@]}" || rc=$?
+exit "$rc"

@@ -3,6 +3,8 @@
 find_package(PkgConfig REQUIRED)
 # cpp-httplib ships no CMake config; GLOBAL so the tests can link its client too.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+# The durable job store (Debian: libsqlite3-dev).
+find_package(SQLite3 REQUIRED)
 
 # The OpenAPI document is a JSON file, compiled in as a string (re-configured when it changes).
 set(EHATUNE_OPENAPI_FILE ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json)
@@ -13,7 +15,9 @@ configure_file(src/openapi_document.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_d
 add_library(ehatune_server
   src/access_log.cpp
   src/api.cpp
+  src/auth.cpp
   src/config.cpp
+  src/config_file.cpp
   src/http_metrics.cpp
   src/job_json.cpp
   src/job_manager.cpp
@@ -22,6 +26,9 @@ add_library(ehatune_server
   src/routes.cpp
   src/serve.cpp
   src/service.cpp
+  src/sqlite.cpp
+  src/sqlite_job_store.cpp
+  src/sqlite_schema.cpp
   src/sync_runner.cpp
   src/timestamp.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp
@@ -32,4 +39,4 @@ target_include_directories(ehatune_server
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(ehatune_server
   PUBLIC ehatune::core ehatune::spec nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB TBB::tbb ehatune_warnings)
+  PRIVATE PkgConfig::HTTPLIB TBB::tbb SQLite::SQLite3 ehatune_warnings)

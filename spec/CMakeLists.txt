@@ -12,3 +12,9 @@ target_include_directories(ehatune_spec PUBLIC
 target_link_libraries(ehatune_spec PUBLIC ehatune::core nlohmann_json::nlohmann_json
                       PRIVATE ehatune_warnings)
 set_target_properties(ehatune_spec PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Installed with the client (client/CMakeLists.txt writes the `ehatune` CMake package).
+include(GNUInstallDirs)
+set_target_properties(ehatune_spec PROPERTIES EXPORT_NAME spec)
+install(TARGETS ehatune_spec EXPORT ehatuneTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

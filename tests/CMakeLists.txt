@@ -46,3 +46,55 @@ ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::spec)
 target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_cli ehatune)
 # --- end spec and cli ----------------------------------------------------------------------------
+
+# --- server (ehatune::server, `ehatune serve`) ---------------------------------------------------
+# The HTTP tests start the real service in-process on an ephemeral loopback port.
+ehatune_add_test(test_job_manager test_job_manager.cpp LIBS ehatune::server)
+ehatune_add_test(test_server_config test_server_config.cpp LIBS ehatune::server)
+ehatune_add_test(test_server_api test_server_api.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+ehatune_add_test(test_server_bad_requests test_server_bad_requests.cpp
+                 LIBS ehatune::server PkgConfig::HTTPLIB)
+ehatune_add_test(test_openapi test_openapi.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+# The paper job through the server against the real `ehatune tune` (about 25 s on two cores).
+ehatune_add_test(test_server_paper_job test_server_paper_job.cpp
+                 LIBS ehatune::server PkgConfig::HTTPLIB SINGLE_PROCESS)
+target_compile_definitions(test_server_paper_job PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_server_paper_job ehatune)
+# The curl examples of the README's HTTP API section (server/API.md until the README has it).
+ehatune_add_test(test_readme_curl test_readme_curl.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+target_compile_definitions(test_readme_curl PRIVATE EHATUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# `ehatune serve` as a process: settings, signals, exit status.
+ehatune_add_test(test_serve_command test_serve_command.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+target_compile_definitions(test_serve_command PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_serve_command ehatune)
+# --- end server ----------------------------------------------------------------------------------
+
+# --- client (ehatune::client, ehatune::c, the CLI against the service) --------------------------
+# Every call against the real service in-process, and against tiny fake servers (503s, a broken
+# event stream, nonsense, a port nothing listens on, a socket that never answers).
+ehatune_add_test(test_client test_client.cpp LIBS ehatune::client ehatune::server PkgConfig::HTTPLIB)
+# The C interface, tested in C (test_c_api.c) against the real service that the C++ driver
+# starts; links the shared library a MATLAB or Python tool would load.
+ehatune_add_test(test_c_api test_c_api_driver.cpp test_c_api.c
+                 LIBS ehatune::c ehatune::server PkgConfig::HTTPLIB)
+set_source_files_properties(test_c_api.c PROPERTIES LANGUAGE C)
+set_target_properties(test_c_api PROPERTIES C_STANDARD 11 C_EXTENSIONS OFF)
+# The `ehatune` service commands as processes against the real service: plain output and exit
+# codes in a pipe, the progress bar and the Ctrl-C prompt in a pseudo-terminal (`script`).
+ehatune_add_test(test_cli_remote test_cli_remote.cpp
+                 LIBS ehatune::client ehatune::server PkgConfig::HTTPLIB)
+target_compile_definitions(test_cli_remote PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_cli_remote ehatune)
+# `ehatune paper --url` through the service equals `ehatune paper` here (one full paper run
+# each way, about 25 s on two cores).
+ehatune_add_test(test_cli_remote_paper test_cli_remote_paper.cpp
+                 LIBS ehatune::server PkgConfig::HTTPLIB SINGLE_PROCESS)
+target_compile_definitions(test_cli_remote_paper PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_cli_remote_paper ehatune)
+# The installed package: `cmake --install` into a temporary prefix, build the example lab tool
+# (client/examples/lab_tool) against it, and tune a job on the installed `ehatune serve`.
+add_test(NAME installed_client_example
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/installed_client_example.sh ${CMAKE_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
+set_tests_properties(installed_client_example PROPERTIES TIMEOUT 600)
+# --- end client ----------------------------------------------------------------------------------

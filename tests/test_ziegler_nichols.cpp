@@ -167,3 +167,20 @@ TEST(ZieglerNichols, ReportsFailureWhenNoGainOscillates) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ZieglerNichols, ACancelledSearchStopsAtItsNextProbe) {
+  ehatune::ZieglerNicholsSettings settings;
+  ehatune::CancelToken cancel;
+  cancel.cancel();
+  settings.cancel = cancel;
+  const ehatune::ZieglerNicholsResult r =
+      ehatune::ziegler_nichols(ehatune::EhaPlant(ehatune::RigParams{}), settings);
+  EXPECT_FALSE(r.found);
+  EXPECT_EQ(r.message, "cancelled");
+  EXPECT_EQ(r.simulations, 1u);
+  EXPECT_EQ(r.plant_steps, 0u);
+}
+
+}  // namespace

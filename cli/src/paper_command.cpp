@@ -5,73 +5,57 @@
 #include "commands.hpp"
 #include "ehatune/cli/command_line.hpp"
 #include "ehatune/core/paper_experiment.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "paper_report.hpp"
+#include "remote.hpp"
 
 namespace ehatune::cli {
 
 namespace {
-std::string format(const char* fmt, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
-}
-std::string optional_format(const char* fmt, const std::optional<double>& v) {
-  return v ? format(fmt, *v) : std::string("-");
-}
-std::string pad(std::string s, std::size_t width) {
-  if (s.size() < width) s.append(width - s.size(), ' ');
-  return s;
-}
 
-nlohmann::json row_json(const PaperRow& row) {
-  const ControllerParams& c = row.outcome.controller;
-  const Metrics& m = row.outcome.result.metrics;
-  nlohmann::json j = spec::to_json(m);
-  j["name"] = row.name;
-  j["controller"] = to_string(c.type);
-  j["kp"] = c.gains.kp;
-  j["ki"] = c.gains.ki;
-  j["kd"] = c.gains.kd;
-  j["lambda"] = c.smc.lambda;
-  j["k_s"] = c.smc.k_s;
-  j["phi"] = c.smc.phi;
-  j["status"] = to_string(row.outcome.result.status);
-  return j;
-}
-
-void print_tables(const PaperResult& r, std::ostream& out) {
-  const PidGains& pso = r.pso.best.controller.gains;
-  out << "Ziegler-Nichols on the reference rig: Ku = " << format("%.1f", r.zn.ku)
-      << " V/m, Tu = " << format("%.5f", r.zn.tu) << " s\n\n";
-  out << "Table I - controller gains (parallel form; standard form in brackets)\n";
-  out << "  tuning   Kp          Ki            Kd          [Ti s, Td s]\n";
-  const auto gains_line = [&](const std::string& name, const PidGains& g) {
-    const StandardGains s = to_standard(g);
-    out << "  " << pad(name, 9) << pad(format("%.4f", g.kp), 12) << pad(format("%.6g", g.ki), 14)
-        << pad(format("%.6f", g.kd), 12) << "[" << format("%.5f", s.ti) << ", "
-        << format("%.5f", s.td) << "]\n";
-  };
-  gains_line("ZN", r.zn.pid.parallel);
-  gains_line("PSO", pso);
-  out << "\nTable II - step of 0.01 m, 0.5 s, cost RMSE\n";
-  out << "  controller            RMSE [m]      overshoot %   settling s   status\n";
-  for (const PaperRow& row : r.rows) {
-    const Metrics& m = row.outcome.result.metrics;
-    out << "  " << pad(row.name, 22) << pad(format("%.8f", m.rmse), 14)
-        << pad(optional_format("%.3f", m.overshoot_pct), 14)
-        << pad(optional_format("%.4f", m.settling_time), 13) << to_string(row.outcome.result.status)
-        << "\n";
+/// --json, or --output json|table.
+bool json_output(const Arguments& a) {
+  if (const auto o = a.option("output")) {
+    if (*o != "json" && *o != "table") {
+      throw UsageError("--output expects json or table, got \"" + *o + "\"");
+    }
+    return *o == "json" || a.flag("json");
   }
-  out << "\nPSO: " << r.pso.history.size() << " iterations, " << r.pso.evaluations
-      << " evaluations, seed " << r.spec.tuner.pso.seed << ", "
-      << format("%.2f", r.pso.elapsed_seconds) << " s\n";
-  out << "(the last row simulates the paper's published PSO gains on this rig, for comparison)\n";
+  return a.flag("json");
 }
+
+void print(const PaperReport& report, bool json, std::ostream& out) {
+  if (json) {
+    out << paper_report_json(report).dump(2) << "\n";
+  } else {
+    print_paper_tables(report, out);
+  }
+}
+
+PaperReportRow row_of(const std::string& name, const client::ControllerGains& g, SimStatus status,
+                      const Metrics& metrics) {
+  PaperReportRow row;
+  row.name = name;
+  row.controller.type = g.controller;
+  row.controller.gains = g.parallel;
+  row.controller.smc = g.smc;
+  row.metrics = metrics;
+  row.status = std::string(to_string(status));
+  return row;
+}
+
 }  // namespace
 
 int paper_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {"json", "no-warm-start", "quiet"}, {"threads", "seed"});
+  const Arguments a(args, {"json", "no-warm-start", "quiet", "local"},
+                    remote_options({"threads", "seed"}));
   a.expect_positional(0, "no positional arguments");
+  const bool json = json_output(a);
+  if (wants_service(a)) {
+    if (a.option("threads")) {
+      throw UsageError("--threads is a setting of the service (ehatune serve --threads N)");
+    }
+    return remote_paper(a, out, err);
+  }
   PaperOptions options;
   options.threads = a.unsigned_option("threads", 0);
   options.seed = a.unsigned_option("seed", 1);
@@ -79,35 +63,84 @@ int paper_command(const std::vector<std::string>& args, std::ostream& out, std::
   if (!a.flag("quiet")) {
     options.on_iteration = [&](const IterationReport& rep) {
       if (rep.iteration % 10 == 0 || rep.iteration == 1) {
-        err << "PSO iteration " << rep.iteration << ": gbest RMSE "
-            << format("%.8f", rep.gbest_cost) << "\n";
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.8f", rep.gbest_cost);
+        err << "PSO iteration " << rep.iteration << ": gbest RMSE " << buf << "\n";
       }
     };
   }
   const PaperResult r = run_paper_experiment(options);
-  if (a.flag("json")) {
-    nlohmann::json rows = nlohmann::json::array();
-    for (const PaperRow& row : r.rows) rows.push_back(row_json(row));
-    const nlohmann::json j{
-        {"zn",
-         {{"ku", r.zn.ku},
-          {"tu", r.zn.tu},
-          {"kp", r.zn.pid.standard.kp},
-          {"ti", r.zn.pid.standard.ti},
-          {"td", r.zn.pid.standard.td}}},
-        {"rows", rows},
-        {"pso",
-         {{"seed", r.spec.tuner.pso.seed},
-          {"iterations", r.pso.history.size()},
-          {"evaluations", r.pso.evaluations},
-          {"elapsed_seconds", r.pso.elapsed_seconds},
-          {"stop_reason", to_string(r.pso.stop)}}},
-    };
-    out << j.dump(2) << "\n";
-  } else {
-    print_tables(r, out);
-  }
+  print(paper_report(r), json, out);
   return r.zn.found ? kExitOk : kExitJobFailed;
+}
+
+/// The same experiment through the service: ZN, the PSO job (warm-started from the ZN gains, as
+/// run_paper_experiment does), then the simulations of Table II's other rows.
+int remote_paper(const Arguments& a, std::ostream& out, std::ostream& err) {
+  const bool json = json_output(a);
+  const bool quiet = a.flag("quiet");
+  const client::Client c = make_client(a);
+  JobSpec spec = paper_job_spec(a.unsigned_option("seed", 1));
+
+  if (!quiet) err << "Ziegler-Nichols on " << c.url() << " ...\n";
+  const auto zn = c.ziegler_nichols(spec);
+  if (!zn) return report_error("paper", zn.error(), err);
+  // As run_paper_experiment (core/src/paper_experiment.cpp).
+  const PidGains zn_gains = zn->found ? zn->pid.parallel : spec.controller.gains;
+  if (!a.flag("no-warm-start") && zn->found) {
+    spec.tuner.initial = {{zn_gains.kp, zn_gains.ki, zn_gains.kd}};
+  }
+  spec.controller.gains = zn_gains;
+
+  const auto job = c.submit(spec);
+  if (!job) return report_error("paper", job.error(), err);
+  if (!quiet) {
+    err << "submitted " << job->id << ": PSO " << spec.tuner.pso.particles << " particles x "
+        << spec.tuner.pso.iterations << " iterations, seed " << spec.tuner.pso.seed << "\n";
+  }
+  FollowSettings follow;
+  follow.progress = !quiet;
+  follow.command = "paper";
+  const FollowResult followed = follow_job(c, job->id, follow, err);
+  if (followed.kind != FollowResult::Kind::finished) {
+    return follow_exit(followed, c, job->id, "paper", err);
+  }
+  if (!followed.job->has_result) {
+    err << "ehatune paper: " << job->id << " ended " << client::to_string(followed.job->status)
+        << " without a result\n";
+    return kExitJobFailed;
+  }
+  const auto pso = c.result(job->id);
+  if (!pso) return report_error("paper", pso.error(), err);
+
+  const auto simulate_with = [&](ControllerType type, const PidGains& gains) {
+    JobSpec s = spec;
+    s.controller.type = type;
+    s.controller.gains = gains;
+    return c.simulate(s);
+  };
+  const auto pid_zn = simulate_with(ControllerType::pid, zn_gains);
+  if (!pid_zn) return report_error("paper", pid_zn.error(), err);
+  const auto smc_zn = simulate_with(ControllerType::smc_pid, zn_gains);
+  if (!smc_zn) return report_error("paper", smc_zn.error(), err);
+  const auto smc_paper = simulate_with(ControllerType::smc_pid, kPaperPsoGains);
+  if (!smc_paper) return report_error("paper", smc_paper.error(), err);
+
+  PaperReport report;
+  report.zn = *zn;
+  report.pso_gains = pso->gains.parallel;
+  report.rows.push_back(row_of("PID+ZN", pid_zn->gains, pid_zn->status, pid_zn->metrics));
+  report.rows.push_back(row_of("SMC+ZN", smc_zn->gains, smc_zn->status, smc_zn->metrics));
+  report.rows.push_back(row_of("SMC+PSO", pso->gains, pso->status, pso->metrics));
+  report.rows.push_back(
+      row_of("SMC+paper PSO gains", smc_paper->gains, smc_paper->status, smc_paper->metrics));
+  report.seed = spec.tuner.pso.seed;
+  report.pso_iterations = pso->history.size();
+  report.pso_evaluations = pso->evaluations;
+  report.pso_elapsed_seconds = pso->elapsed_seconds;
+  report.stop_reason = pso->stop_reason;
+  print(report, json, out);
+  return zn->found ? kExitOk : kExitJobFailed;
 }
 
 }  // namespace ehatune::cli

@@ -5,16 +5,24 @@
 #include "ehatune/cli/command_line.hpp"
 #include "ehatune/spec/job_spec_json.hpp"
 #include "ehatune/spec/result_json.hpp"
+#include "remote.hpp"
+#include "remote_tables.hpp"
 #include "spec_input.hpp"
 
 namespace ehatune::cli {
 
-int simulate_command(const std::vector<std::string>& args, std::ostream& out, std::ostream&) {
-  const Arguments a(args, {}, {});
+int simulate_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  const Arguments a(args, {"local"}, remote_options());
   a.expect_positional(1, "SPEC.json");
+  if (wants_service(a)) return remote_simulate(a, out, err);
   const JobSpec spec = read_spec(a.positional()[0]);
   const SimulationOutcome outcome = run_simulation(spec);
-  out << spec::to_json(outcome).dump(2) << "\n";
+  const nlohmann::json j = spec::to_json(outcome);
+  if (a.option("output") && output_format(a, out) == OutputFormat::table) {
+    print_simulation_table(client::simulation_from_json(j), out);
+  } else {
+    out << j.dump(2) << "\n";
+  }
   return outcome.result.status == SimStatus::ok ? kExitOk : kExitJobFailed;
 }
 

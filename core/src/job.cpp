@@ -66,8 +66,10 @@ SimulationOutcome run_simulation(const JobSpec& spec, const std::optional<Cancel
   return simulate_params(spec, EhaPlant(spec.plant.rig), controller_params(spec), cancel);
 }
 
-ZieglerNicholsResult run_ziegler_nichols(const JobSpec& spec) {
+ZieglerNicholsResult run_ziegler_nichols(const JobSpec& spec,
+                                         const std::optional<CancelToken>& cancel) {
   ZieglerNicholsSettings settings;
+  settings.cancel = cancel;
   settings.step_amplitude = spec.tuner.zn_step_amplitude;
   settings.sim = spec.simulation;
   settings.u_max = spec.plant.rig.u_max;
@@ -117,7 +119,7 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
   const EhaPlant plant(spec.plant.rig);
 
   if (spec.tuner.method == TuningMethod::ziegler_nichols) {
-    out.ziegler_nichols = run_ziegler_nichols(spec);
+    out.ziegler_nichols = run_ziegler_nichols(spec, control.cancel);
     ControllerParams params = controller_params(spec);
     if (out.ziegler_nichols->found) params.gains = out.ziegler_nichols->pid.parallel;
     out.best = simulate_params(spec, plant, params, control.cancel);

@@ -102,6 +102,7 @@ ZieglerNicholsResult search_ultimate_gain(const ZieglerNicholsSettings& settings
 
   std::size_t simulations = 0;
   std::size_t steps = 0;
+  struct Cancelled {};
   struct Probe {
     bool sustained;  // the oscillation does not decay (or the loop blew up)
     Oscillation osc;
@@ -110,6 +111,7 @@ ZieglerNicholsResult search_ultimate_gain(const ZieglerNicholsSettings& settings
     const ZnProbe r = probe(gain);
     ++simulations;
     steps += r.plant_steps;
+    if (r.status == SimStatus::cancelled) throw Cancelled{};
     if (r.status == SimStatus::diverged || r.status == SimStatus::stroke_limit) {
       return Probe{true, {}};
     }
@@ -124,55 +126,62 @@ ZieglerNicholsResult search_ultimate_gain(const ZieglerNicholsSettings& settings
     return r;
   };
 
-  // Bracket [lo, hi]: decaying at lo, sustained at hi.
-  double lo = settings.initial_gain;
-  double hi = settings.initial_gain;
-  Probe at_hi = classify(hi);
-  if (at_hi.sustained) {
-    for (;;) {
-      lo = hi / 2.0;
-      if (lo < settings.initial_gain * 1e-9) {
-        return failure("the loop oscillates without decay even at gain " + describe(lo));
+  // A cancelled probe unwinds the whole search.
+  try {
+    // Bracket [lo, hi]: decaying at lo, sustained at hi.
+    double lo = settings.initial_gain;
+    double hi = settings.initial_gain;
+    Probe at_hi = classify(hi);
+    if (at_hi.sustained) {
+      for (;;) {
+        lo = hi / 2.0;
+        if (lo < settings.initial_gain * 1e-9) {
+          return failure("the loop oscillates without decay even at gain " + describe(lo));
+        }
+        if (!classify(lo).sustained) break;
+        hi = lo;
       }
-      if (!classify(lo).sustained) break;
-      hi = lo;
-    }
-  } else {
-    for (;;) {
-      lo = hi;
-      hi = lo * 2.0;
-      if (hi > settings.max_gain) {
-        return failure("no sustained oscillation up to max_gain = " + describe(settings.max_gain) +
-                       " (the loop may be stable at every gain, or the run too short)");
-      }
-      at_hi = classify(hi);
-      if (at_hi.sustained) break;
-    }
-  }
-  // Bisection in log-gain.
-  while (hi / lo - 1.0 > settings.relative_tolerance) {
-    const double mid = std::sqrt(lo * hi);
-    const Probe p = classify(mid);
-    if (p.sustained) {
-      hi = mid;
-      at_hi = p;
     } else {
-      lo = mid;
+      for (;;) {
+        lo = hi;
+        hi = lo * 2.0;
+        if (hi > settings.max_gain) {
+          return failure(
+              "no sustained oscillation up to max_gain = " + describe(settings.max_gain) +
+              " (the loop may be stable at every gain, or the run too short)");
+        }
+        at_hi = classify(hi);
+        if (at_hi.sustained) break;
+      }
     }
+    // Bisection in log-gain.
+    while (hi / lo - 1.0 > settings.relative_tolerance) {
+      const double mid = std::sqrt(lo * hi);
+      const Probe p = classify(mid);
+      if (p.sustained) {
+        hi = mid;
+        at_hi = p;
+      } else {
+        lo = mid;
+      }
+    }
+    if (!at_hi.osc.oscillating) {
+      // The smallest sustained gain blew up before it oscillated measurably; take the period at lo.
+      const ZnProbe r = probe(lo);
+      ++simulations;
+      steps += r.plant_steps;
+      if (r.status == SimStatus::cancelled) throw Cancelled{};
+      at_hi.osc = estimate_oscillation(r.error, settings.sim.control_period);
+      if (!at_hi.osc.oscillating)
+        return failure("no measurable oscillation near Ku = " + describe(hi));
+    }
+    ZieglerNicholsResult result = ziegler_nichols_rows(hi, at_hi.osc.period);
+    result.simulations = simulations;
+    result.plant_steps = steps;
+    return result;
+  } catch (const Cancelled&) {
+    return failure("cancelled");
   }
-  if (!at_hi.osc.oscillating) {
-    // The smallest sustained gain blew up before it oscillated measurably; take the period at lo.
-    const ZnProbe r = probe(lo);
-    ++simulations;
-    steps += r.plant_steps;
-    at_hi.osc = estimate_oscillation(r.error, settings.sim.control_period);
-    if (!at_hi.osc.oscillating)
-      return failure("no measurable oscillation near Ku = " + describe(hi));
-  }
-  ZieglerNicholsResult result = ziegler_nichols_rows(hi, at_hi.osc.period);
-  result.simulations = simulations;
-  result.plant_steps = steps;
-  return result;
 }
 
 }  // namespace detail

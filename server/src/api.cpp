@@ -17,10 +17,14 @@ using nlohmann::json;
 
 namespace {
 
-TimePoint now() { return std::chrono::system_clock::now(); }
+TimePoint now() {
+  return std::chrono::system_clock::now();
+}
 
 constexpr std::size_t kMaxPageSize = 100;
 constexpr std::size_t kMaxIdempotencyKey = 255;
+/// A chunked body over the size limit is read and discarded up to this size, then cut off.
+constexpr std::size_t kMaxDrainedBody = std::size_t{64} << 20;
 /// How long an event stream waits for news before it looks again (and a shutdown is noticed).
 constexpr std::chrono::milliseconds kStreamPoll{250};
 /// An event stream with no news sends a comment this often, so proxies keep it open.
@@ -42,16 +46,16 @@ void only_params(const httplib::Request& req, std::initializer_list<std::string_
 }
 
 /// A non-negative integer query parameter in [lo, hi], `fallback` when absent.
-std::size_t count_param(const httplib::Request& req, const std::string& name,
-                        std::size_t fallback, std::size_t lo, std::size_t hi) {
+std::size_t count_param(const httplib::Request& req, const std::string& name, std::size_t fallback,
+                        std::size_t lo, std::size_t hi) {
   if (!req.has_param(name)) return fallback;
   const std::string text = req.get_param_value(name);
   std::size_t v = 0;
   const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
   if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || v < lo || v > hi) {
     throw ApiError(400, "invalid_parameter",
-                   "query parameter \"" + name + "\" must be an integer in [" +
-                       std::to_string(lo) + ", " + std::to_string(hi) + "], got \"" + text + "\"",
+                   "query parameter \"" + name + "\" must be an integer in [" + std::to_string(lo) +
+                       ", " + std::to_string(hi) + "], got \"" + text + "\"",
                    "query:" + name);
   }
   return v;
@@ -110,7 +114,49 @@ void check_sync_budget(double plant_steps, double limit, const std::string& what
   }
 }
 
+/// Where an event stream is.
+struct EventStream {
+  std::size_t since;  ///< last iteration sent
+  std::chrono::steady_clock::time_point last_write = std::chrono::steady_clock::now();
+};
+
+/// One turn of an event stream: sends the iterations after `stream.since` and, once the job has
+/// finished, the end event (then the stream is done); otherwise waits a little for news.
+bool next_events(const JobManager& jobs, const std::string& id, EventStream& stream,
+                 httplib::DataSink& sink) {
+  const std::uint64_t seen = jobs.version();
+  // Status before history: once finished, the history read after it is complete.
+  const std::optional<JobSummary> job = jobs.find(id);
+  const auto entries = jobs.history(id, stream.since);
+  if (!job || !entries) return false;
+  std::string chunk;
+  for (const json& e : *entries) {
+    stream.since = e.at("iteration").get<std::size_t>();
+    chunk += sse_event("iteration", e, stream.since);
+  }
+  const bool finished = is_finished(job->status);
+  if (finished) chunk += sse_event("end", job_to_json(*job, false, now()));
+  const auto t = std::chrono::steady_clock::now();
+  if (chunk.empty() && t - stream.last_write >= kStreamHeartbeat) chunk = ": keep-alive\n\n";
+  if (!chunk.empty()) {
+    if (!sink.write(chunk.data(), chunk.size())) return false;
+    streamed_bytes() += chunk.size();
+    stream.last_write = t;
+  }
+  if (finished) {
+    sink.done();
+    return true;
+  }
+  jobs.wait_for_change(seen, kStreamPoll);
+  return true;
+}
+
 }  // namespace
+
+std::size_t& streamed_bytes() {
+  thread_local std::size_t bytes = 0;
+  return bytes;
+}
 
 void send_json(httplib::Response& res, int status, const json& body) {
   res.status = status;
@@ -134,17 +180,26 @@ std::string Api::json_body(const httplib::Request& req, httplib::Response& res,
   const std::size_t limit = c_.config->max_body_bytes;
   std::string body;
   bool over = false;
+  std::size_t received = 0;
   const bool complete = reader([&](const char* data, std::size_t size) {
-    if (body.size() + size > limit) {
+    received += size;
+    if (received > limit) {
+      // Drain a too-large chunked body (up to a bound) so the client reads our 413.
       over = true;
-      return false;
+      body.clear();
+      return received <= kMaxDrainedBody;
     }
     body.append(data, size);
     return true;
   });
+  if (over) {
+    if (!complete) res.set_header("Connection", "close");
+    throw ApiError(413, "payload_too_large",
+                   "the request body exceeds the limit of " + std::to_string(limit) + " bytes");
+  }
   if (!complete) {
     res.set_header("Connection", "close");  // the rest of the body was not read
-    if (over || res.status == 413) {
+    if (res.status == 413) {                // cpp-httplib: Content-Length over the limit
       throw ApiError(413, "payload_too_large",
                      "the request body exceeds the limit of " + std::to_string(limit) + " bytes");
     }
@@ -225,10 +280,10 @@ void Api::list_jobs(const httplib::Request& req, httplib::Response& res) {
     const std::string cursor = req.get_param_value("cursor");
     query.before_sequence = job_sequence(cursor);
     if (!query.before_sequence) {
-      throw ApiError(400, "invalid_parameter",
-                     "cursor must be a job id from a previous page's next link, got \"" + cursor +
-                         "\"",
-                     "query:cursor");
+      throw ApiError(
+          400, "invalid_parameter",
+          "cursor must be a job id from a previous page's next link, got \"" + cursor + "\"",
+          "query:cursor");
     }
   }
   const JobPage page = c_.jobs->list(query);
@@ -329,40 +384,19 @@ void Api::job_events(const httplib::Request& req, httplib::Response& res) {
     since = std::max(since, v);
   }
   const std::string id = existing_job(req).id;
-
-  struct Stream {
-    std::size_t since;
-    std::chrono::steady_clock::time_point last_write = std::chrono::steady_clock::now();
-  };
-  auto stream = std::make_shared<Stream>(Stream{since});
+  auto stream = std::make_shared<EventStream>(EventStream{since});
   JobManager* jobs = c_.jobs;
   res.set_header("Cache-Control", "no-cache");
-  res.set_chunked_content_provider(
-      "text/event-stream", [jobs, id, stream](std::size_t, httplib::DataSink& sink) {
-        const std::uint64_t seen = jobs->version();
-        // Status before history: once finished, the history read after it is complete.
-        const std::optional<JobSummary> job = jobs->find(id);
-        const auto entries = jobs->history(id, stream->since);
-        std::string chunk;
-        for (const json& e : *entries) {
-          stream->since = e.at("iteration").get<std::size_t>();
-          chunk += sse_event("iteration", e, stream->since);
-        }
-        const bool finished = is_finished(job->status);
-        if (finished) chunk += sse_event("end", job_to_json(*job, false, now()));
-        const auto t = std::chrono::steady_clock::now();
-        if (chunk.empty() && t - stream->last_write >= kStreamHeartbeat) chunk = ": keep-alive\n\n";
-        if (!chunk.empty()) {
-          if (!sink.write(chunk.data(), chunk.size())) return false;
-          stream->last_write = t;
-        }
-        if (finished) {
-          sink.done();
-          return true;
-        }
-        jobs->wait_for_change(seen, kStreamPoll);
-        return true;
-      });
+  res.set_chunked_content_provider("text/event-stream",
+                                   [jobs, id, stream](std::size_t, httplib::DataSink& sink) {
+                                     // Runs outside cpp-httplib's exception guard: nothing may
+                                     // escape.
+                                     try {
+                                       return next_events(*jobs, id, *stream, sink);
+                                     } catch (...) {
+                                       return false;  // ends the stream
+                                     }
+                                   });
 }
 
 // ---------------------------------------------------------------------------------------------

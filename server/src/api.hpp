@@ -6,7 +6,6 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
-#include <httplib.h>
 #include <string>
 
 #include "api_error.hpp"
@@ -15,6 +14,9 @@
 #include "ehatune/server/http_metrics.hpp"
 #include "ehatune/server/job_manager.hpp"
 #include "ehatune/server/sync_runner.hpp"
+// After Eigen (through the core headers): <resolv.h>, which httplib.h includes, defines `_res`,
+// a name Eigen uses.
+#include <httplib.h>
 
 namespace ehatune::server::detail {
 
@@ -24,9 +26,9 @@ struct ApiContext {
   JobManager* jobs = nullptr;
   SyncRunner* sync = nullptr;
   const HttpMetrics* metrics = nullptr;
-  CancelToken sync_cancel;                           ///< raised at shutdown
+  CancelToken sync_cancel;  ///< raised at shutdown
   std::atomic<std::uint64_t>* sync_plant_steps = nullptr;
-  std::function<bool()> stopping;                    ///< the service is shutting down
+  std::function<bool()> stopping;  ///< the service is shutting down
 };
 
 class Api {
@@ -61,6 +63,10 @@ class Api {
 
   ApiContext c_;
 };
+
+/// Body bytes streamed by a content provider on this thread since the last reset (cpp-httplib
+/// writes a streamed answer on the thread that logs it); the access log adds them.
+std::size_t& streamed_bytes();
 
 /// Sends `body` as JSON with `status`.
 void send_json(httplib::Response& res, int status, const nlohmann::json& body);

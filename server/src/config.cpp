@@ -1,6 +1,8 @@
 #include "ehatune/server/config.hpp"
 
 #include <charconv>
+#include <cmath>
+#include <nlohmann/json.hpp>
 #include <limits>
 #include <stdexcept>
 
@@ -18,11 +20,70 @@ std::uint64_t parse_unsigned(std::string_view value, std::uint64_t max, std::str
   return out;
 }
 
+/// A finite number of seconds >= 0 ("0.5").
+double parse_seconds(std::string_view value, std::string_view source) {
+  double out = 0.0;
+  const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), out);
+  if (value.empty() || ec != std::errc() || ptr != value.data() + value.size() ||
+      !std::isfinite(out) || out < 0.0) {
+    throw std::invalid_argument(std::string(source) + ": expected a number of seconds >= 0, got \"" +
+                                std::string(value) + "\"");
+  }
+  return out;
+}
+
+/// A whole number with a unit: "30d", "12h", "15m", "90s"; "0" keeps jobs forever.
+std::chrono::seconds parse_duration(std::string_view value, std::string_view source) {
+  const auto bad = [&] {
+    return std::invalid_argument(std::string(source) +
+                                 ": expected a duration such as 30d, 12h, 15m or 90s (0: "
+                                 "forever), got \"" +
+                                 std::string(value) + "\"");
+  };
+  if (value == "0") return std::chrono::seconds(0);
+  if (value.size() < 2) throw bad();
+  std::uint64_t unit = 0;
+  switch (value.back()) {
+    case 's':
+      unit = 1;
+      break;
+    case 'm':
+      unit = 60;
+      break;
+    case 'h':
+      unit = 3600;
+      break;
+    case 'd':
+      unit = 86400;
+      break;
+    default:
+      throw bad();
+  }
+  const std::string_view digits = value.substr(0, value.size() - 1);
+  std::uint64_t n = 0;
+  const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), n);
+  if (ec != std::errc() || ptr != digits.data() + digits.size() || n > 3'200'000'000 / unit) {
+    throw bad();
+  }
+  return std::chrono::seconds(static_cast<std::int64_t>(n * unit));
+}
+
+std::string format_duration(std::chrono::seconds d) {
+  const auto s = d.count();
+  if (s == 0) return "0";
+  if (s % 86400 == 0) return std::to_string(s / 86400) + "d";
+  if (s % 3600 == 0) return std::to_string(s / 3600) + "h";
+  if (s % 60 == 0) return std::to_string(s / 60) + "m";
+  return std::to_string(s) + "s";
+}
+
 }  // namespace
 
 const std::vector<std::string>& setting_names() {
-  static const std::vector<std::string> names{"host", "port", "threads", "max-running-jobs",
-                                              "queue-limit"};
+  static const std::vector<std::string> names{
+      "host",     "port", "threads",          "max-running-jobs",   "queue-limit",
+      "data-dir", "db",   "checkpoint-every", "checkpoint-seconds", "retention",
+      "auth-tokens"};
   return names;
 }
 
@@ -42,6 +103,16 @@ void apply_setting(ServerConfig& config, std::string_view name, std::string_view
     }
   } else if (name == "queue-limit") {
     config.queue_limit = parse_unsigned(value, 1'000'000, source);
+  } else if (name == "data-dir" || name == "db" || name == "auth-tokens") {
+    if (value.empty()) throw std::invalid_argument(std::string(source) + ": empty path");
+    (name == "data-dir" ? config.data_dir : name == "db" ? config.db : config.auth_tokens_file) =
+        std::string(value);
+  } else if (name == "checkpoint-every") {
+    config.checkpoint_every = parse_unsigned(value, 1'000'000, source);
+  } else if (name == "checkpoint-seconds") {
+    config.checkpoint_seconds = parse_seconds(value, source);
+  } else if (name == "retention") {
+    config.retention = parse_duration(value, source);
   } else {
     throw std::invalid_argument("unknown setting \"" + std::string(name) + "\"");
   }
@@ -70,6 +141,24 @@ void validate(const ServerConfig& config) {
   if (config.max_running_jobs == 0) throw std::invalid_argument("max-running-jobs: must be >= 1");
   if (config.max_body_bytes == 0) throw std::invalid_argument("max_body_bytes: must be >= 1");
   if (config.http_threads == 0) throw std::invalid_argument("http_threads: must be >= 1");
+  if (config.checkpoint_every == 0 && !(config.checkpoint_seconds > 0.0)) {
+    throw std::invalid_argument("checkpoint-every 0 needs checkpoint-seconds > 0");
+  }
+}
+
+std::string setting_value(const ServerConfig& config, std::string_view name) {
+  if (name == "host") return config.host;
+  if (name == "port") return std::to_string(config.port);
+  if (name == "threads") return std::to_string(config.threads);
+  if (name == "max-running-jobs") return std::to_string(config.max_running_jobs);
+  if (name == "queue-limit") return std::to_string(config.queue_limit);
+  if (name == "data-dir") return config.data_dir;
+  if (name == "db") return config.db;
+  if (name == "checkpoint-every") return std::to_string(config.checkpoint_every);
+  if (name == "checkpoint-seconds") return nlohmann::json(config.checkpoint_seconds).dump();
+  if (name == "retention") return format_duration(config.retention);
+  if (name == "auth-tokens") return config.auth_tokens_file;
+  throw std::invalid_argument("unknown setting \"" + std::string(name) + "\"");
 }
 
 }  // namespace ehatune::server

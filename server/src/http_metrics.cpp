@@ -1,5 +1,7 @@
 #include "ehatune/server/http_metrics.hpp"
 
+#include <cmath>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 namespace ehatune::server {
@@ -22,11 +24,10 @@ std::string label(const std::string& value) {
   return out;
 }
 
+/// Shortest text that reads back as `v`: "0.05" (not "0.050000000000000003"), "1" (not "1.0").
 std::string number(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  return s.str();
+  if (v == std::floor(v) && std::abs(v) < 1e15) return std::to_string(static_cast<long long>(v));
+  return nlohmann::json(v).dump();
 }
 
 void header(std::ostringstream& out, const char* name, const char* type, const char* help) {
@@ -56,8 +57,8 @@ std::string HttpMetrics::render() const {
   header(out, "ehatune_http_requests_total", "counter", "HTTP requests answered.");
   for (const auto& [key, count] : requests_) {
     const auto& [method, route, status] = key;
-    out << "ehatune_http_requests_total{method=\"" << label(method) << "\",route=\""
-        << label(route) << "\",status=\"" << status << "\"} " << count << '\n';
+    out << "ehatune_http_requests_total{method=\"" << label(method) << "\",route=\"" << label(route)
+        << "\",status=\"" << status << "\"} " << count << '\n';
   }
   header(out, "ehatune_http_request_duration_seconds", "histogram",
          "Time from the request's headers to the end of its answer.");
@@ -73,8 +74,7 @@ std::string HttpMetrics::render() const {
         << h.count << '\n';
     out << "ehatune_http_request_duration_seconds_sum{route=\"" << r << "\"} " << number(h.sum)
         << '\n';
-    out << "ehatune_http_request_duration_seconds_count{route=\"" << r << "\"} " << h.count
-        << '\n';
+    out << "ehatune_http_request_duration_seconds_count{route=\"" << r << "\"} " << h.count << '\n';
   }
   return out.str();
 }

@@ -28,17 +28,16 @@ json job_links(const std::string& id) {
 json progress_to_json(const JobSummary& job, TimePoint now) {
   const JobProgress& p = job.progress;
   const bool finished = is_finished(job.status);
-  double fraction = p.iterations > 0 ? static_cast<double>(p.iteration) /
-                                           static_cast<double>(p.iterations)
-                                     : 0.0;
+  double fraction =
+      p.iterations > 0 ? static_cast<double>(p.iteration) / static_cast<double>(p.iterations) : 0.0;
   // A job that ended on its own (all iterations, stall rule, time budget) is complete.
-  if (job.status == JobStatus::succeeded ||
-      (job.status == JobStatus::failed && job.stop_reason)) {
+  if (job.status == JobStatus::succeeded || (job.status == JobStatus::failed && job.stop_reason)) {
     fraction = 1.0;
   }
   json elapsed = nullptr;
   if (job.started_at) {
-    elapsed = seconds_between(*job.started_at, finished && job.finished_at ? *job.finished_at : now);
+    elapsed =
+        seconds_between(*job.started_at, finished && job.finished_at ? *job.finished_at : now);
   }
   json eta = nullptr;
   if (finished) {
@@ -47,9 +46,9 @@ json progress_to_json(const JobSummary& job, TimePoint now) {
     const double per_iteration = elapsed.get<double>() / static_cast<double>(p.iteration);
     eta = per_iteration * static_cast<double>(p.iterations - std::min(p.iteration, p.iterations));
   }
-  return json{{"iteration", p.iteration},         {"iterations", p.iterations},
-              {"evaluations", p.evaluations},     {"fraction", fraction},
-              {"elapsed_seconds", elapsed},       {"eta_seconds", eta}};
+  return json{{"iteration", p.iteration},     {"iterations", p.iterations},
+              {"evaluations", p.evaluations}, {"fraction", fraction},
+              {"elapsed_seconds", elapsed},   {"eta_seconds", eta}};
 }
 
 json job_to_json(const JobSummary& job, bool with_spec, TimePoint now) {
@@ -69,7 +68,8 @@ json job_to_json(const JobSummary& job, bool with_spec, TimePoint now) {
       {"links", job_links(job.id)},
   };
   if (job.best) {
-    out["best"] = json{{"cost", job.best->cost}, {"status", job.best->status}, {"gains", job.best->gains}};
+    out["best"] =
+        json{{"cost", job.best->cost}, {"status", job.best->status}, {"gains", job.best->gains}};
   }
   if (job.error) out["error"] = json{{"code", job.error->code}, {"message", job.error->message}};
   if (with_spec) out["spec"] = job.spec;

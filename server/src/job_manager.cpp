@@ -1,12 +1,13 @@
 #include "ehatune/server/job_manager.hpp"
 
+#include <oneapi/tbb/global_control.h>
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <map>
 #include <mutex>
-#include <oneapi/tbb/global_control.h>
+#include <set>
 #include <thread>
 
 #include "ehatune/spec/job_spec_json.hpp"
@@ -20,9 +21,22 @@ struct QueuedJob {
   std::string id;
   JobSpec spec;
   nlohmann::json normalised;
+  // A job taken up from a durable store:
+  std::optional<SwarmState> resume;     ///< its last checkpoint
+  std::vector<nlohmann::json> history;  ///< the stored entries up to the checkpoint
+  bool cancel_on_start = false;         ///< its cancellation was asked before the restart
 };
 
-TimePoint now() { return std::chrono::system_clock::now(); }
+/// The stall rule of a swarm state met at a checkpoint: the uninterrupted run stopped there.
+bool stalled(const JobSpec& spec, const SwarmState& s) {
+  const PsoSettings& p = spec.tuner.pso;
+  return p.stall_iterations > 0 && s.iteration < p.iterations &&
+         s.iteration - s.last_improvement >= p.stall_iterations;
+}
+
+TimePoint now() {
+  return std::chrono::system_clock::now();
+}
 
 std::size_t iteration_budget(const JobSpec& spec) {
   return spec.tuner.method == TuningMethod::pso ? spec.tuner.pso.iterations : 1;
@@ -46,7 +60,10 @@ struct JobManager::Impl {
   std::condition_variable work_ready;
   std::deque<QueuedJob> queue;
   std::map<std::string, CancelToken> running;
+  std::set<std::string> user_cancelled;  ///< running jobs a user (not a shutdown) cancelled
   bool accepting = true;
+  bool suspending = false;  ///< a shutdown with a durable store: stopped jobs stay resumable
+  RecoveryReport recovery;
   std::vector<std::thread> runners;
 
   // Change notification for pollers and event streams.
@@ -84,23 +101,32 @@ struct JobManager::Impl {
         queue.pop_front();
         running.emplace(job.id, token);
       }
-      JobOutcome outcome = run_job(job, token);
+      std::optional<SwarmState> swarm;
+      JobOutcome outcome = run_job(job, token, swarm);
       {
         const std::lock_guard lock(mutex);
+        const bool suspend = suspending && outcome.status == JobStatus::cancelled &&
+                             !user_cancelled.contains(job.id);
         try {
-          store->finish(job.id, outcome);
+          if (suspend) {
+            store->suspend(job.id, swarm);  // stays running; the next start resumes it
+          } else {
+            store->finish(job.id, outcome);
+          }
         } catch (...) {
-          // A store that cannot record the end leaves the job as it last recorded it; the
-          // runner carries on with the next job.
+          // A store that cannot record the end leaves the job as it last recorded it (a durable
+          // one resumes it at the next start); the runner carries on with the next job.
         }
         running.erase(job.id);
+        user_cancelled.erase(job.id);
       }
       bump();
     }
   }
 
-  /// Runs one job to its outcome; never throws.
-  JobOutcome run_job(const QueuedJob& job, const CancelToken& token) {
+  /// Runs one job to its outcome (and its final swarm); never throws.
+  JobOutcome run_job(const QueuedJob& job, const CancelToken& token,
+                     std::optional<SwarmState>& final_swarm) {
     JobOutcome out;
     try {
       store->mark_running(job.id, now());
@@ -109,11 +135,21 @@ struct JobManager::Impl {
       const ParameterMapping mapping(spec.tuner.dimensions);
       const ControllerParams base = controller_params(spec);
       const double steps_per_simulation = plant_steps_per_simulation(spec);
-      std::size_t counted = 0;
+      std::size_t counted = job.resume ? job.resume->evaluations : 0;
 
       TuningControl control;
       control.threads = options.threads;
       control.cancel = token;
+      control.resume = job.resume;
+      if (job.cancel_on_start) token.cancel();
+      // Stopped by the stall rule right at its checkpoint: run_tuning would go on iterating, so
+      // it gets a raised token (only the final run of the best gains happens) and the stop
+      // reason is put right below.
+      const bool stalled_at_checkpoint = job.resume && stalled(spec, *job.resume);
+      if (stalled_at_checkpoint) {
+        control.cancel = CancelToken();
+        control.cancel.cancel();
+      }
       control.on_iteration = [&](const IterationReport& r, const SwarmState& swarm) {
         IterationUpdate u;
         u.entry = spec::to_json(r, mapping);
@@ -127,8 +163,11 @@ struct JobManager::Impl {
         bump();
       };
 
-      const TuningOutcome t = options.runner ? options.runner(spec, control)
-                                             : run_tuning(spec, control);
+      TuningOutcome t = options.runner ? options.runner(spec, control) : run_tuning(spec, control);
+      if (stalled_at_checkpoint && t.stop == StopReason::cancelled && !token.cancelled()) {
+        t.stop = StopReason::stalled;
+      }
+      final_swarm = t.swarm;
       if (t.ziegler_nichols) {
         count(t.ziegler_nichols->simulations, static_cast<double>(t.ziegler_nichols->plant_steps));
       } else if (t.evaluations > counted) {
@@ -138,6 +177,13 @@ struct JobManager::Impl {
       count(0, static_cast<double>(t.best.result.plant_steps));  // the final run of the best gains
 
       nlohmann::json result = spec::to_json(t, spec);
+      if (job.resume) {
+        // run_tuning reports the iterations of this run; the result has the whole history.
+        nlohmann::json history = nlohmann::json::array();
+        for (const nlohmann::json& e : job.history) history.push_back(e);
+        for (const IterationReport& r : t.history) history.push_back(spec::to_json(r, mapping));
+        result["history"] = std::move(history);
+      }
       result["spec"] = job.normalised;  // exactly what `ehatune tune` prints
       out.result = std::move(result);
       out.stop_reason = std::string(to_string(t.stop));
@@ -148,10 +194,9 @@ struct JobManager::Impl {
         out.status = JobStatus::cancelled;
       } else if (t.best.result.status != SimStatus::ok) {
         out.status = JobStatus::failed;
-        out.error = JobError{"simulation_failed",
-                             "the simulation of the best gains ended " +
-                                 std::string(to_string(t.best.result.status)) + ": " +
-                                 t.best.result.message};
+        out.error = JobError{"simulation_failed", "the simulation of the best gains ended " +
+                                                      std::string(to_string(t.best.result.status)) +
+                                                      ": " + t.best.result.message};
       } else {
         out.status = JobStatus::succeeded;
       }
@@ -164,6 +209,42 @@ struct JobManager::Impl {
     }
     out.finished_at = now();
     return out;
+  }
+
+  /// Takes up the jobs the store holds unfinished: running ones first (resumed from their
+  /// checkpoints), then queued ones, each group in submission order.
+  void recover() {
+    std::vector<JobSummary> jobs = store->unfinished();
+    std::stable_partition(jobs.begin(), jobs.end(),
+                          [](const JobSummary& j) { return j.status == JobStatus::running; });
+    for (const JobSummary& j : jobs) {
+      JobSpec spec;
+      try {
+        spec = spec::parse_job_spec(j.spec);
+      } catch (const std::exception& e) {
+        JobOutcome out;
+        out.status = JobStatus::failed;
+        out.error = JobError{"job_error", std::string("cannot resume after a restart: the stored "
+                                                      "spec is no longer valid: ") +
+                                              e.what()};
+        out.finished_at = now();
+        store->finish(j.id, out);
+        ++recovery.failed;
+        continue;
+      }
+      ResumePoint point = store->rewind(j.id);
+      QueuedJob q{j.id, std::move(spec), j.spec, std::move(point.swarm), std::move(point.history),
+                  j.cancel_requested};
+      if (q.resume) {
+        ++recovery.resumed;
+      } else if (j.status == JobStatus::running) {
+        ++recovery.restarted;
+      } else {
+        ++recovery.requeued;
+      }
+      if (j.cancel_requested) user_cancelled.insert(j.id);
+      queue.push_back(std::move(q));
+    }
   }
 };
 
@@ -179,6 +260,7 @@ JobManager::JobManager(ManagerOptions options, std::unique_ptr<JobStore> store)
     impl_->pool_limit = std::make_unique<tbb::global_control>(
         tbb::global_control::max_allowed_parallelism, impl_->options.threads);
   }
+  impl_->recover();
   for (std::size_t k = 0; k < impl_->options.max_running_jobs; ++k) {
     impl_->runners.emplace_back([this] { impl_->runner_loop(); });
   }
@@ -214,8 +296,7 @@ SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempote
                            "the queue is full (" + std::to_string(impl_->options.queue_limit) +
                                " jobs waiting); retry later");
     }
-    NewJob job{spec.name,      normalised, iteration_budget(spec), idempotency_key,
-               fingerprint, now()};
+    NewJob job{spec.name, normalised, iteration_budget(spec), idempotency_key, fingerprint, now()};
     out.job = impl_->store->insert(job);
     out.created = true;
     impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised)});
@@ -229,7 +310,9 @@ std::optional<JobSummary> JobManager::find(const std::string& id) const {
   return impl_->store->find(id);
 }
 
-JobPage JobManager::list(const JobQuery& query) const { return impl_->store->list(query); }
+JobPage JobManager::list(const JobQuery& query) const {
+  return impl_->store->list(query);
+}
 
 std::optional<std::vector<nlohmann::json>> JobManager::history(const std::string& id,
                                                                std::size_t since) const {
@@ -248,16 +331,17 @@ CancelResult JobManager::cancel(const std::string& id) {
     const auto queued =
         std::find_if(queue.begin(), queue.end(), [&](const QueuedJob& q) { return q.id == id; });
     if (queued != queue.end()) {
-      queue.erase(queued);
       JobOutcome out;
       out.status = JobStatus::cancelled;
       out.stop_reason = std::string(to_string(StopReason::cancelled));
       out.finished_at = now();
-      impl_->store->finish(id, out);
+      impl_->store->finish(id, out);  // first: a store that cannot write leaves the job queued
+      queue.erase(queued);
       result = CancelResult::cancelled;
     } else if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
-      it->second.cancel();
       impl_->store->mark_cancel_requested(id);
+      impl_->user_cancelled.insert(id);
+      it->second.cancel();
       result = CancelResult::requested;
     } else if (impl_->store->find(id)) {
       result = CancelResult::already_finished;
@@ -265,6 +349,21 @@ CancelResult JobManager::cancel(const std::string& id) {
   }
   if (result == CancelResult::cancelled || result == CancelResult::requested) impl_->bump();
   return result;
+}
+
+JobManager::PurgeResult JobManager::purge(const std::string& id) {
+  {
+    const std::lock_guard lock(impl_->mutex);
+    const std::optional<JobSummary> job = impl_->store->find(id);
+    if (!job) return PurgeResult::not_found;
+    if (!is_finished(job->status) || !impl_->store->purge(id)) return PurgeResult::not_finished;
+  }
+  impl_->bump();
+  return PurgeResult::purged;
+}
+
+const JobManager::RecoveryReport& JobManager::recovery() const {
+  return impl_->recovery;
 }
 
 std::uint64_t JobManager::version() const {
@@ -298,7 +397,9 @@ bool JobManager::accepting() const {
   return impl_->accepting;
 }
 
-const ManagerOptions& JobManager::options() const { return impl_->options; }
+const ManagerOptions& JobManager::options() const {
+  return impl_->options;
+}
 
 JobManager::ShutdownReport JobManager::begin_shutdown() {
   ShutdownReport report;
@@ -306,19 +407,30 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
     const std::lock_guard lock(impl_->mutex);
     if (!impl_->accepting) return report;
     impl_->accepting = false;
-    for (const QueuedJob& q : impl_->queue) {
-      JobOutcome out;
-      out.status = JobStatus::cancelled;
-      out.stop_reason = std::string(to_string(StopReason::cancelled));
-      out.finished_at = now();
-      impl_->store->finish(q.id, out);
-      ++report.cancelled_queued;
-    }
-    impl_->queue.clear();
-    for (auto& [id, token] : impl_->running) {
-      token.cancel();
-      impl_->store->mark_cancel_requested(id);
-      ++report.cancelled_running;
+    if (impl_->store->durable()) {
+      // Nothing is cancelled: the next start takes the jobs up where they are.
+      report.kept_queued = impl_->queue.size();
+      impl_->queue.clear();
+      impl_->suspending = true;
+      for (auto& [id, token] : impl_->running) {
+        token.cancel();
+        if (!impl_->user_cancelled.contains(id)) ++report.suspended_running;
+      }
+    } else {
+      for (const QueuedJob& q : impl_->queue) {
+        JobOutcome out;
+        out.status = JobStatus::cancelled;
+        out.stop_reason = std::string(to_string(StopReason::cancelled));
+        out.finished_at = now();
+        impl_->store->finish(q.id, out);
+        ++report.cancelled_queued;
+      }
+      impl_->queue.clear();
+      for (auto& [id, token] : impl_->running) {
+        token.cancel();
+        impl_->store->mark_cancel_requested(id);
+        ++report.cancelled_running;
+      }
     }
   }
   impl_->work_ready.notify_all();
@@ -327,6 +439,7 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
 }
 
 void JobManager::join() {
+  begin_shutdown();  // a no-op when already begun
   const std::lock_guard lock(impl_->join_mutex);
   for (std::thread& t : impl_->runners) {
     if (t.joinable()) t.join();

@@ -54,8 +54,7 @@ class MemoryJobStore final : public JobStore {
   JobPage list(const JobQuery& query) const override {
     const std::lock_guard lock(mutex_);
     JobPage page;
-    auto it = query.before_sequence ? records_.lower_bound(*query.before_sequence)
-                                    : records_.end();
+    auto it = query.before_sequence ? records_.lower_bound(*query.before_sequence) : records_.end();
     while (it != records_.begin()) {
       --it;
       const JobSummary& s = it->second.summary;
@@ -82,7 +81,7 @@ class MemoryJobStore final : public JobStore {
     const std::lock_guard lock(mutex_);
     Record& r = existing(id);
     r.summary.status = JobStatus::running;
-    r.summary.started_at = started_at;
+    if (!r.summary.started_at) r.summary.started_at = started_at;
   }
 
   void mark_cancel_requested(std::string_view id) override {
@@ -118,10 +117,9 @@ class MemoryJobStore final : public JobStore {
     const Record* r = lookup(id);
     if (!r) return std::nullopt;
     // Entries are in iteration order.
-    const auto first =
-        std::partition_point(r->history.begin(), r->history.end(), [&](const nlohmann::json& e) {
-          return e.at("iteration").get<std::size_t>() <= since;
-        });
+    const auto first = std::partition_point(
+        r->history.begin(), r->history.end(),
+        [&](const nlohmann::json& e) { return e.at("iteration").get<std::size_t>() <= since; });
     return std::vector<nlohmann::json>(first, r->history.end());
   }
 
@@ -130,6 +128,62 @@ class MemoryJobStore final : public JobStore {
     const Record* r = lookup(id);
     if (!r) return std::nullopt;
     return r->result;
+  }
+
+  bool durable() const override { return false; }
+
+  std::vector<JobSummary> unfinished() const override {
+    const std::lock_guard lock(mutex_);
+    std::vector<JobSummary> out;
+    for (const auto& [sequence, r] : records_) {
+      if (!is_finished(r.summary.status)) out.push_back(r.summary);
+    }
+    return out;
+  }
+
+  ResumePoint rewind(std::string_view id) override {
+    // No checkpoints here: the job starts afresh.
+    const std::lock_guard lock(mutex_);
+    Record& r = existing(id);
+    r.history.clear();
+    r.summary.status = JobStatus::queued;
+    r.summary.progress.iteration = 0;
+    r.summary.progress.evaluations = 0;
+    r.summary.best.reset();
+    return {};
+  }
+
+  void suspend(std::string_view id, const std::optional<SwarmState>& /*not kept*/) override {
+    const std::lock_guard lock(mutex_);
+    existing(id);  // status stays running
+  }
+
+  bool purge(std::string_view id) override {
+    const std::lock_guard lock(mutex_);
+    const auto sequence = job_sequence(id);
+    const auto it = sequence ? records_.find(*sequence) : records_.end();
+    if (it == records_.end() || !is_finished(it->second.summary.status)) return false;
+    if (!it->second.summary.idempotency_key.empty()) {
+      by_key_.erase(it->second.summary.idempotency_key);
+    }
+    records_.erase(it);
+    return true;
+  }
+
+  std::size_t purge_finished_before(TimePoint cutoff) override {
+    const std::lock_guard lock(mutex_);
+    std::size_t n = 0;
+    for (auto it = records_.begin(); it != records_.end();) {
+      const JobSummary& s = it->second.summary;
+      if (is_finished(s.status) && s.finished_at && *s.finished_at < cutoff) {
+        if (!s.idempotency_key.empty()) by_key_.erase(s.idempotency_key);
+        it = records_.erase(it);
+        ++n;
+      } else {
+        ++it;
+      }
+    }
+    return n;
   }
 
  private:
@@ -155,6 +209,8 @@ class MemoryJobStore final : public JobStore {
 
 }  // namespace
 
-std::unique_ptr<JobStore> make_memory_job_store() { return std::make_unique<MemoryJobStore>(); }
+std::unique_ptr<JobStore> make_memory_job_store() {
+  return std::make_unique<MemoryJobStore>();
+}
 
 }  // namespace ehatune::server

@@ -24,7 +24,9 @@ constexpr std::array kRoutes{
 };
 }  // namespace
 
-std::span<const Route> routes() { return kRoutes; }
+std::span<const Route> routes() {
+  return kRoutes;
+}
 
 std::vector<std::string> route_paths() {
   std::vector<std::string> out;

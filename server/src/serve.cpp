@@ -1,10 +1,10 @@
 #include "ehatune/server/serve.hpp"
 
+#include <pthread.h>
 #include <atomic>
 #include <csignal>
 #include <ctime>
 #include <ostream>
-#include <pthread.h>
 #include <thread>
 
 #include "ehatune/server/service.hpp"
@@ -49,8 +49,8 @@ int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
   const int port = service.bind();
   out << "ehatune serve: listening on http://" << config.host << ":" << port << " (threads "
       << (config.threads == 0 ? std::thread::hardware_concurrency() : config.threads)
-      << ", max running jobs " << config.max_running_jobs << ", queue limit "
-      << config.queue_limit << ")" << std::endl;
+      << ", max running jobs " << config.max_running_jobs << ", queue limit " << config.queue_limit
+      << ")" << std::endl;
 
   std::atomic<bool> listen_returned{false};
   std::thread listener([&] {

@@ -1,8 +1,8 @@
 #include "ehatune/server/service.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <httplib.h>
 #include <mutex>
 #include <ostream>
 #include <set>
@@ -14,6 +14,8 @@
 #include "ehatune/server/routes.hpp"
 #include "ehatune/server/sync_runner.hpp"
 #include "ehatune/spec/spec_error.hpp"
+// After Eigen: httplib.h brings <resolv.h>, whose `_res` macro breaks Eigen.
+#include <httplib.h>
 
 namespace ehatune::server {
 
@@ -34,8 +36,8 @@ struct RequestScope {
 thread_local RequestScope t_request;
 
 /// Methods cpp-httplib routes to handlers; others end in its own 400, or in our 404/405.
-const std::set<std::string> kRoutedMethods{"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE",
-                                           "OPTIONS"};
+const std::set<std::string> kRoutedMethods{"GET",   "HEAD",   "POST",   "PUT",
+                                           "PATCH", "DELETE", "OPTIONS"};
 const std::set<std::string> kBodyMethods{"POST", "PUT", "PATCH"};
 
 std::string join(const std::vector<std::string>& items) {
@@ -59,9 +61,9 @@ ApiError error_for_status(const Request& req, int status, std::size_t max_body_b
     case 404:
       return ApiError(404, "not_found", "no route for " + req.method + " " + req.path);
     case 413:
-      return ApiError(413, "payload_too_large",
-                      "the request body exceeds the limit of " + std::to_string(max_body_bytes) +
-                          " bytes");
+      return ApiError(
+          413, "payload_too_large",
+          "the request body exceeds the limit of " + std::to_string(max_body_bytes) + " bytes");
     case 414:
       return ApiError(414, "uri_too_long", "the request URI is too long");
     case 416:
@@ -114,22 +116,27 @@ struct Service::Impl {
 
     http.set_pre_routing_handler([this](const Request& req, Response& res) {
       t_request = RequestScope{SteadyClock::now(), "unmatched"};
+      detail::streamed_bytes() = 0;
       const std::string route = match_route_path(req.path);
       if (!route.empty()) t_request.route = route;
-      if (!kRoutedMethods.contains(req.method)) {
-        // TRACE, CONNECT: cpp-httplib would answer 400.
+      const bool routed = kRoutedMethods.contains(req.method);
+      const bool unframed_body =
+          kBodyMethods.contains(req.method) && !req.has_header("Content-Length") &&
+          req.get_header_value("Transfer-Encoding").find("chunked") == std::string::npos;
+      if (!routed || unframed_body) {
+        // cpp-httplib would answer TRACE or CONNECT with 400, and read a body without a length
+        // until the client closes: answer here and close.
         res.set_header("Connection", "close");
-        detail::send_error(res, route.empty() ? error_for_status(req, 404, config.max_body_bytes)
-                                              : method_not_allowed(req.method, route));
-        return httplib::Server::HandlerResponse::Handled;
-      }
-      if (kBodyMethods.contains(req.method) && !req.has_header("Content-Length") &&
-          req.get_header_value("Transfer-Encoding").find("chunked") == std::string::npos) {
-        // Without a length cpp-httplib would read until the client closes.
-        res.set_header("Connection", "close");
-        detail::send_error(res, ApiError(411, "length_required",
-                                         "a request body needs a Content-Length header",
-                                         "header:Content-Length"));
+        const std::vector<std::string> allowed = allowed_methods(route);
+        if (route.empty()) {
+          detail::send_error(res, error_for_status(req, 404, config.max_body_bytes));
+        } else if (std::find(allowed.begin(), allowed.end(), req.method) == allowed.end()) {
+          detail::send_error(res, method_not_allowed(req.method, route));
+        } else {
+          detail::send_error(
+              res, ApiError(411, "length_required", "a request body needs a Content-Length header",
+                            "header:Content-Length"));
+        }
         return httplib::Server::HandlerResponse::Handled;
       }
       return httplib::Server::HandlerResponse::Unhandled;
@@ -167,7 +174,8 @@ struct Service::Impl {
       entry.route = route;
       entry.status = res.status;
       entry.duration_ms = seconds * 1000.0;
-      entry.bytes = res.body.size();
+      entry.bytes = res.body.size() + detail::streamed_bytes();
+      detail::streamed_bytes() = 0;
       entry.remote = req.remote_addr;
       access_log.write(entry);
     });
@@ -193,13 +201,14 @@ struct Service::Impl {
     using Plain = void (Api::*)(const Request&, Response&);
     using WithBody = void (Api::*)(const Request&, Response&, const httplib::ContentReader&);
     const auto plain = [this](Plain method) -> httplib::Server::Handler {
-      return guarded([this, method](const Request& req, Response& res) { (api.*method)(req, res); });
+      return guarded(
+          [this, method](const Request& req, Response& res) { (api.*method)(req, res); });
     };
     const auto with_body = [this](WithBody method) -> httplib::Server::HandlerWithContentReader {
-      return guarded([this, method](const Request& req, Response& res,
-                                    const httplib::ContentReader& reader) {
-        (api.*method)(req, res, reader);
-      });
+      return guarded(
+          [this, method](const Request& req, Response& res, const httplib::ContentReader& reader) {
+            (api.*method)(req, res, reader);
+          });
     };
 
     for (const Route& r : routes()) {
@@ -280,7 +289,9 @@ struct Service::Impl {
 Service::Service(ServerConfig config, ServiceOptions options)
     : impl_(std::make_unique<Impl>(std::move(config), std::move(options))) {}
 
-Service::~Service() { shutdown(); }
+Service::~Service() {
+  shutdown();
+}
 
 int Service::bind() {
   Impl& s = *impl_;
@@ -326,8 +337,14 @@ JobManager::ShutdownReport Service::shutdown() {
   return s.shutdown_report;
 }
 
-int Service::port() const { return impl_->port; }
-const ServerConfig& Service::config() const { return impl_->config; }
-JobManager& Service::jobs() { return impl_->jobs; }
+int Service::port() const {
+  return impl_->port;
+}
+const ServerConfig& Service::config() const {
+  return impl_->config;
+}
+JobManager& Service::jobs() {
+  return impl_->jobs;
+}
 
 }  // namespace ehatune::server

@@ -10,10 +10,13 @@ namespace ehatune::cli {
 
 /// Exit codes scripts can rely on.
 enum ExitCode : int {
-  kExitOk = 0,          ///< done
-  kExitJobFailed = 1,   ///< the job failed or was cancelled, or a simulation failed
-  kExitBadUsage = 2,    ///< bad usage or bad spec
-  kExitUnreachable = 3  ///< the server could not be reached
+  kExitOk = 0,           ///< done
+  kExitJobFailed = 1,    ///< the job failed or was cancelled, or a simulation failed
+  kExitBadUsage = 2,     ///< bad usage or bad spec
+  kExitUnreachable = 3,  ///< the server could not be reached (or could not serve: 429, 5xx)
+  /// Ctrl-C while following a job, and the job was left running (detached): 128 + SIGINT, as a
+  /// shell reports a command that SIGINT stopped.
+  kExitInterrupted = 130
 };
 
 /// Runs one command (`args` without the program name). Results go to `out`, progress and

@@ -95,7 +95,8 @@ struct SimulationOutcome {
                                                const std::optional<CancelToken>& cancel = {});
 
 /// Ziegler-Nichols on the spec's plant, with the job's timing and saturation.
-[[nodiscard]] ZieglerNicholsResult run_ziegler_nichols(const JobSpec& spec);
+[[nodiscard]] ZieglerNicholsResult run_ziegler_nichols(
+    const JobSpec& spec, const std::optional<CancelToken>& cancel = {});
 
 /// The tuning problem the spec defines (plant, controller, reference, timing, objective, box).
 [[nodiscard]] ControllerTuningProblem<EhaPlant> make_tuning_problem(const JobSpec& spec);

@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -17,12 +18,13 @@
 namespace ehatune {
 
 struct ZieglerNicholsSettings {
-  double step_amplitude = 1e-3;      ///< [m] small, so the loop stays near-linear
-  SimConfig sim{};                   ///< long enough for several periods of the oscillation
-  double u_max = 10.0;               ///< command saturation [V]
-  double initial_gain = 1.0;         ///< first gain tried while bracketing [V/m]
-  double max_gain = 1e9;             ///< give up above this gain [V/m]
-  double relative_tolerance = 1e-4;  ///< bisection stops when the bracket is this narrow
+  double step_amplitude = 1e-3;       ///< [m] small, so the loop stays near-linear
+  SimConfig sim{};                    ///< long enough for several periods of the oscillation
+  double u_max = 10.0;                ///< command saturation [V]
+  double initial_gain = 1.0;          ///< first gain tried while bracketing [V/m]
+  double max_gain = 1e9;              ///< give up above this gain [V/m]
+  double relative_tolerance = 1e-4;   ///< bisection stops when the bracket is this narrow
+  std::optional<CancelToken> cancel;  ///< checked by every probe; a cancelled search is not found
 };
 
 /// A ZN row in both forms.
@@ -77,6 +79,7 @@ template <class Plant>
     p.u_max = settings.u_max;
     SimOptions options;
     options.trace_points = sample_count(settings.sim);
+    options.cancel = settings.cancel;
     const SimResult r =
         simulate(plant, Controller(p, settings.sim.control_period),
                  StepReference{settings.step_amplitude, 0.0}, settings.sim, options);

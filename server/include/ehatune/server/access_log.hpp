@@ -12,14 +12,14 @@
 namespace ehatune::server {
 
 struct AccessLogEntry {
-  TimePoint time{};         ///< when the answer was sent
+  TimePoint time{};  ///< when the answer was sent
   std::string method;
-  std::string path;         ///< without the query
-  std::string route;        ///< matched route path, or "unmatched"
+  std::string path;   ///< without the query
+  std::string route;  ///< matched route path, or "unmatched"
   int status = 0;
-  double duration_ms = 0.0; ///< from the request's headers to the end of the answer
-  std::size_t bytes = 0;    ///< body bytes sent
-  std::string remote;       ///< client address
+  double duration_ms = 0.0;  ///< from the request's headers to the end of the answer
+  std::size_t bytes = 0;     ///< body bytes sent
+  std::string remote;        ///< client address
 };
 
 /// `{"time","method","path","route","status","duration_ms","bytes","remote"}`, no newline.

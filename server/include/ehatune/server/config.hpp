@@ -2,6 +2,7 @@
 /// @file config.hpp
 /// Settings of `ehatune serve`, from defaults, environment variables and flags (flags win).
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -27,12 +28,25 @@ struct ServerConfig {
   /// Synchronous requests may take at most this many RK4 steps (a simulation T/h; Ziegler-Nichols
   /// 64 T/h), besides the job limits. 5e6 is about a second of one core.
   double sync_max_plant_steps = 5e6;
-  JobLimits limits{};                ///< budget every spec is checked against
-  int retry_after_seconds = 5;       ///< Retry-After of 429 answers
+  JobLimits limits{};           ///< budget every spec is checked against
+  int retry_after_seconds = 5;  ///< Retry-After of 429 answers
+
+  // The job store (sqlite_job_store.hpp).
+  std::string data_dir;  ///< where the default database lives; empty: default_data_dir()
+  std::string db;        ///< job database file or ":memory:"; empty: <data_dir>/ehatune.db
+  std::size_t checkpoint_every = 1;   ///< checkpoint the swarm every N iterations (0: by time)
+  double checkpoint_seconds = 0.0;    ///< ... or once this many seconds passed (0: off)
+  std::chrono::seconds retention{0};  ///< finished jobs are deleted this long after (0: kept)
+
+  // Bearer-token authentication of the /v1 routes (auth.hpp).
+  std::string auth_tokens_file;          ///< one token per line; empty: no authentication
+  std::vector<std::string> auth_tokens;  ///< the tokens read from it (load_auth_tokens)
 };
 
-/// The settings users may give, as `--name` flags and `EHATUNE_NAME` variables (upper case,
-/// `-` as `_`): host, port, threads, max-running-jobs, queue-limit.
+/// The settings users may give, as `--name` flags, `EHATUNE_NAME` variables (upper case, `-` as
+/// `_`) and `name = value` lines of a config file (config_file.hpp): host, port, threads,
+/// max-running-jobs, queue-limit, data-dir, db, checkpoint-every, checkpoint-seconds, retention,
+/// auth-tokens.
 [[nodiscard]] const std::vector<std::string>& setting_names();
 
 /// Sets `name` (one of setting_names()) from text. `source` names where the value came from in
@@ -44,10 +58,12 @@ void apply_setting(ServerConfig& config, std::string_view name, std::string_view
 [[nodiscard]] std::string environment_variable(std::string_view name);
 
 /// Applies every EHATUNE_* variable `lookup` finds (std::getenv semantics: nullptr when unset).
-void apply_environment(ServerConfig& config,
-                       const std::function<const char*(const char*)>& lookup);
+void apply_environment(ServerConfig& config, const std::function<const char*(const char*)>& lookup);
 
 /// Throws std::invalid_argument when the settings cannot work together (K = 0, empty host).
 void validate(const ServerConfig& config);
+
+/// The value of a setting as text, in the form apply_setting reads ("30d" for a retention).
+[[nodiscard]] std::string setting_value(const ServerConfig& config, std::string_view name);
 
 }  // namespace ehatune::server

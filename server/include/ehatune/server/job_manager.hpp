@@ -16,6 +16,13 @@
 /// Cancellation. Each job has a CancelToken, which the core checks between iterations, per
 /// candidate and every control period of a simulation; a cancelled job ends `cancelled` within one
 /// iteration and keeps its history (and the response of its best gains so far).
+///
+/// Durability. With a durable store (JobStore::durable) the manager takes up, when it starts,
+/// every job the store holds unfinished: running ones first, each resumed from its last
+/// checkpoint (the iterations after it run again and give the same entries, so the result is
+/// bit-identical to an uninterrupted run), then queued ones in their order. Its shutdown does not
+/// cancel anything: queued jobs stay queued, running ones stop between iterations and stay
+/// running with a checkpoint of their last iteration, and the next start continues them.
 
 #include <chrono>
 #include <cstddef>
@@ -85,9 +92,11 @@ struct ManagerStats {
 
 class JobManager {
  public:
-  /// Starts K runner threads. Throws std::invalid_argument when K is 0.
+  /// Takes up the unfinished jobs of the store (see Durability), then starts K runner threads.
+  /// Throws std::invalid_argument when K is 0, StoreError when the store cannot be read or
+  /// written.
   JobManager(ManagerOptions options, std::unique_ptr<JobStore> store);
-  /// Shuts down: running jobs are cancelled and joined.
+  /// Shuts down (begin_shutdown) and joins the runners.
   ~JobManager();
   JobManager(const JobManager&) = delete;
   JobManager& operator=(const JobManager&) = delete;
@@ -104,6 +113,20 @@ class JobManager {
 
   CancelResult cancel(const std::string& id);
 
+  /// What purge() did.
+  enum class PurgeResult { not_found, purged, not_finished };
+  /// Deletes a finished job with its history and result (the store never reuses its id).
+  PurgeResult purge(const std::string& id);
+
+  /// What the start found in the store.
+  struct RecoveryReport {
+    std::size_t resumed = 0;    ///< continued from a checkpoint
+    std::size_t restarted = 0;  ///< were running, had no checkpoint yet: run from the start
+    std::size_t requeued = 0;   ///< were queued
+    std::size_t failed = 0;     ///< could not be taken up (their stored spec no longer parses)
+  };
+  [[nodiscard]] const RecoveryReport& recovery() const;
+
   /// A counter that grows with every change to any job.
   [[nodiscard]] std::uint64_t version() const;
   /// Waits until version() differs from `seen` (shutdown changes it too) or the timeout passes;
@@ -118,11 +141,16 @@ class JobManager {
   struct ShutdownReport {
     std::size_t cancelled_queued = 0;
     std::size_t cancelled_running = 0;
+    std::size_t kept_queued = 0;        ///< durable store: left queued for the next start
+    std::size_t suspended_running = 0;  ///< durable store: stopped, resumed at the next start
   };
-  /// Stops accepting jobs, cancels the queued ones and asks the running ones to stop. Returns at
-  /// once; idempotent (later calls report zeros).
+  /// Stops accepting jobs, and with an in-memory store cancels the queued ones and asks the
+  /// running ones to stop; with a durable store it keeps the queued ones and stops the running
+  /// ones between iterations without cancelling them (see Durability). Returns at once;
+  /// idempotent (later calls report zeros).
   ShutdownReport begin_shutdown();
-  /// Waits for the runner threads to finish (after begin_shutdown, within one iteration).
+  /// Begins the shutdown (if not begun) and waits for the runner threads to finish, which takes
+  /// at most about one iteration of the running jobs.
   void join();
 
  private:

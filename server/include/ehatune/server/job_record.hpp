@@ -46,8 +46,8 @@ struct JobProgress {
 
 /// The best controller found so far.
 struct JobBest {
-  double cost = 0.0;    ///< objective value of the best candidate
-  std::string status;   ///< SimStatus of its simulation ("ok", "diverged", ...)
+  double cost = 0.0;     ///< objective value of the best candidate
+  std::string status;    ///< SimStatus of its simulation ("ok", "diverged", ...)
   nlohmann::json gains;  ///< spec::gains_to_json: parallel and standard form, SMC settings
 };
 
@@ -63,7 +63,7 @@ struct JobSummary {
   TimePoint created_at{};
   std::optional<TimePoint> started_at;
   std::optional<TimePoint> finished_at;
-  std::optional<JobError> error;          ///< set when failed
+  std::optional<JobError> error;           ///< set when failed
   std::optional<std::string> stop_reason;  ///< the core's StopReason once finished
   bool cancel_requested = false;
   std::string idempotency_key;  ///< empty when none was given

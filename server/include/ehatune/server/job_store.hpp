@@ -4,9 +4,11 @@
 /// the manager. Implementations serialise their own access, so every call is a short critical
 /// section and readers always get copies.
 ///
-/// The in-memory store is the only one today. The seam is shaped for a persistent store (a later
-/// issue adds SQLite): `record_iteration` receives the swarm after every iteration so such a store
-/// can checkpoint it and a restarted service can resume the job from its last iteration.
+/// Two implementations: in memory (jobs end with the process) and SQLite (sqlite_job_store.hpp,
+/// what `ehatune serve` uses). A persistent store checkpoints the swarm `record_iteration`
+/// receives, in the same transaction as that iteration's history, and a restarted service resumes
+/// each unfinished job from its last checkpoint (`unfinished`, `rewind`). Writes that the store
+/// cannot make throw StoreError (store_error.hpp), which the HTTP layer answers with 503.
 
 #include <array>
 #include <cstddef>
@@ -19,6 +21,7 @@
 
 #include "ehatune/core/pso.hpp"
 #include "ehatune/server/job_record.hpp"
+#include "ehatune/server/store_error.hpp"
 
 namespace ehatune::server {
 
@@ -43,6 +46,12 @@ struct JobCounts {
   }
 };
 
+/// Where a job found unfinished at start continues.
+struct ResumePoint {
+  std::optional<SwarmState> swarm;      ///< the last checkpoint; nullopt: the job starts afresh
+  std::vector<nlohmann::json> history;  ///< the entries kept: iterations 1 .. swarm->iteration
+};
+
 class JobStore {
  public:
   virtual ~JobStore() = default;
@@ -55,6 +64,7 @@ class JobStore {
   [[nodiscard]] virtual JobPage list(const JobQuery& query) const = 0;
   [[nodiscard]] virtual JobCounts counts() const = 0;
 
+  /// Status running; `started_at` unless the job started before (a resumed job keeps its own).
   virtual void mark_running(std::string_view id, TimePoint started_at) = 0;
   virtual void mark_cancel_requested(std::string_view id) = 0;
   /// Appends one history entry and updates progress and best. `swarm` is the state after that
@@ -68,6 +78,25 @@ class JobStore {
       std::string_view id, std::size_t since) const = 0;
   /// The result document; nullopt for an unknown job or one without a result.
   [[nodiscard]] virtual std::optional<nlohmann::json> result(std::string_view id) const = 0;
+
+  /// True when jobs outlive the process: a restarted service resumes the unfinished ones, so a
+  /// shutdown leaves them queued or running instead of cancelling them.
+  [[nodiscard]] virtual bool durable() const = 0;
+  /// Jobs that are queued or running, in sequence order (what a restarted service takes up).
+  [[nodiscard]] virtual std::vector<JobSummary> unfinished() const = 0;
+  /// Prepares an unfinished job to run again: drops the history after its last checkpoint,
+  /// sets its progress and best back to that checkpoint and its status to queued, and returns
+  /// the checkpoint with the history kept. Without a checkpoint the job starts afresh.
+  virtual ResumePoint rewind(std::string_view id) = 0;
+  /// Leaves a running job resumable (a graceful shutdown stopped it between iterations): its
+  /// status stays running, and `swarm` (the state after its last recorded iteration) becomes
+  /// its checkpoint.
+  virtual void suspend(std::string_view id, const std::optional<SwarmState>& swarm) = 0;
+  /// Deletes a finished job with its history and result; false when it is unknown or has not
+  /// finished. Its id is never given again.
+  virtual bool purge(std::string_view id) = 0;
+  /// Deletes the finished jobs that finished before `cutoff`; returns how many.
+  virtual std::size_t purge_finished_before(TimePoint cutoff) = 0;
 };
 
 /// A store in memory, guarded by one mutex. Jobs are lost when the process ends.

@@ -28,8 +28,8 @@ enum class Operation {
 };
 
 struct Route {
-  std::string_view method;        ///< "GET", "POST", "DELETE"
-  std::string_view path;          ///< OpenAPI form: "/v1/jobs/{id}"
+  std::string_view method;  ///< "GET", "POST", "DELETE"
+  std::string_view path;    ///< OpenAPI form: "/v1/jobs/{id}"
   Operation operation;
   std::string_view operation_id;  ///< the OpenAPI operationId
 };

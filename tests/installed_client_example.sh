@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# The installed package end to end, as a lab would use it: `cmake --install` the build tree into
+# a temporary prefix, build client/examples/lab_tool against that prefix (find_package(ehatune),
+# ehatune::client), start the installed `ehatune serve` on a free loopback port, run the lab tool
+# against it and check that it tuned a job; then stop the server. Every step is time-bounded.
+#
+#   installed_client_example.sh BUILD_DIR SOURCE_DIR CMAKE CXX_COMPILER
+set -euo pipefail
+build=$1 source=$2 cmake=$3 cxx=$4
+
+work=$(mktemp -d "${TMPDIR:-/tmp}/ehatune_installed_XXXXXX")
+server_pid=""
+cleanup() {
+  if [ -n "$server_pid" ] && kill -0 "$server_pid" 2>/dev/null; then
+    kill -TERM "$server_pid" 2>/dev/null || true
+    wait "$server_pid" 2>/dev/null || true
+  fi
+  rm -rf "$work"
+}
+trap cleanup EXIT
+fail() { echo "installed_client_example: $*" >&2; exit 1; }
+
+prefix=$work/prefix
+echo "== cmake --install $build --prefix $prefix"
+timeout 120 "$cmake" --install "$build" --prefix "$prefix" > "$work/install.log" ||
+  { cat "$work/install.log"; fail "install failed"; }
+config=$(find "$prefix" -name ehatuneConfig.cmake | head -n 1)
+[ -n "$config" ] || fail "no ehatuneConfig.cmake under $prefix"
+[ -x "$prefix/bin/ehatune" ] || fail "no bin/ehatune under $prefix"
+[ -f "$prefix/include/ehatune/client/client.hpp" ] || fail "no client headers under $prefix"
+[ -f "$prefix/include/ehatune/client/ehatune_client.h" ] || fail "no C header under $prefix"
+# The build's warning flags stay in the build tree.
+if grep -rq -- "-Werror\|-Wold-style-cast" "$(dirname "$config")"; then
+  fail "the installed package imposes the build's warning flags"
+fi
+
+echo "== build the lab tool against the installed package"
+timeout 300 "$cmake" -S "$source/client/examples/lab_tool" -B "$work/lab" \
+  -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER="$cxx" \
+  > "$work/lab-configure.log" || { cat "$work/lab-configure.log"; fail "configure failed"; }
+timeout 300 "$cmake" --build "$work/lab" > "$work/lab-build.log" 2>&1 ||
+  { cat "$work/lab-build.log"; fail "build failed"; }
+
+echo "== start the installed ehatune serve on a free port"
+"$prefix/bin/ehatune" serve --host 127.0.0.1 --port 0 --threads 2 \
+  > "$work/serve.out" 2> "$work/serve.log" &
+server_pid=$!
+url=""
+for _ in $(seq 100); do
+  url=$(grep -o 'http://127\.0\.0\.1:[0-9]*' "$work/serve.out" || true)
+  [ -n "$url" ] && break
+  kill -0 "$server_pid" 2>/dev/null || break
+  sleep 0.1
+done
+[ -n "$url" ] || { cat "$work/serve.out" "$work/serve.log"; fail "the server did not start"; }
+echo "   $url"
+
+echo "== run the lab tool"
+timeout 120 "$work/lab/lab_tool" "$url" | tee "$work/lab.out"
+grep -q '^submitted job-1 to ' "$work/lab.out" || fail "no submission line"
+grep -q '^iteration 10/10  gbest ' "$work/lab.out" || fail "no progress up to iteration 10"
+grep -Eq '^gains: kp [0-9.]+  ki [0-9.e+]+  kd [0-9.]+$' "$work/lab.out" || fail "no gains"
+
+echo "== the installed CLI sees the job"
+timeout 60 "$prefix/bin/ehatune" status job-1 --url "$url" --output json > "$work/status.json"
+grep -q '"status": "succeeded"' "$work/status.json" || fail "job-1 did not succeed"
+grep -q '"name": "lab tool"' "$work/status.json" || fail "job-1 is not the lab tool's"
+
+kill -TERM "$server_pid"
+timeout 30 tail --pid="$server_pid" -f /dev/null || fail "the server did not stop on SIGTERM"
+wait "$server_pid" || fail "the server exited with an error"
+server_pid=""
+echo "== ok"
