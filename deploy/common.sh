@@ -8,13 +8,19 @@ EHATUNE_BUILD="${EHATUNE_BUILD:-$EHATUNE_ROOT/build}"
 # Debian 12 packages the build, the tests and the main job need.
 EHATUNE_PACKAGES=(
   build-essential cmake pkg-config curl ca-certificates
-  libeigen3-dev libtbb-dev nlohmann-json3-dev libcpp-httplib-dev
+  libeigen3-dev libtbb-dev nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
+# What only the tests need besides (systemd-analyze verifies deploy/ehatune.service).
+EHATUNE_TEST_PACKAGES=(systemd)
+# What the installed `ehatune` needs at run time (the Dockerfile's runtime stage): the shared
+# libraries it links, and curl for the container's health check.
+EHATUNE_RUNTIME_PACKAGES=(libtbb12 libsqlite3-0 libcpp-httplib0.11 curl ca-certificates)
 
-ehatune_install_missing() {
+# _ehatune_apt_install PKG...: installs those of the packages that are missing.
+_ehatune_apt_install() {
   local missing=()
-  for pkg in "${EHATUNE_PACKAGES[@]}"; do
+  for pkg in "$@"; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
@@ -25,8 +31,24 @@ ehatune_install_missing() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
+# ehatune_install_missing [PKG...]: the build packages (and PKG...) that are missing.
+ehatune_install_missing() {
+  _ehatune_apt_install "${EHATUNE_PACKAGES[@]}" "$@"
+}
+
+# ehatune_install_runtime: the run-time packages only (a slim image).
+ehatune_install_runtime() {
+  _ehatune_apt_install "${EHATUNE_RUNTIME_PACKAGES[@]}"
+}
+
 # ehatune_build [extra cmake args...]: Release build in $EHATUNE_BUILD.
 ehatune_build() {
   cmake -S "$EHATUNE_ROOT" -B "$EHATUNE_BUILD" -DCMAKE_BUILD_TYPE=Release "$@"
   cmake --build "$EHATUNE_BUILD" -j "$(nproc)"
+}
+
+# ehatune_install_to PREFIX: installs what was built (the `ehatune` executable in PREFIX/bin,
+# the client library) under PREFIX.
+ehatune_install_to() {
+  cmake --install "$EHATUNE_BUILD" --prefix "$1"
 }

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds (Release), starts the tuning service on its
-# embedded default (in-memory job store) on a free loopback port, and runs the paper's experiment
-# on the reference rig THROUGH the service with the CLI: Ziegler-Nichols, the PSO job followed
-# with a live progress bar, then Tables I and II. Stops the service at the end.
+# embedded default (the SQLite job store, in a scratch directory) on a free loopback port, and
+# runs the paper's experiment on the reference rig THROUGH the service with the CLI:
+# Ziegler-Nichols, the PSO job followed with a live progress bar, then Tables I and II. Stops the
+# service at the end.
 #
 # Options are those of `ehatune paper` (--json, --seed S, --no-warm-start, --quiet); --threads N
 # sizes the service's worker pool.
@@ -33,9 +34,11 @@ stop_server() {
 }
 trap stop_server EXIT
 
-# Port 0: the service binds a free port and prints it on its first line. Its access log (one JSON
-# line per request) goes to a file, not to the terminal.
-"$ehatune" serve --host 127.0.0.1 --port 0 "${serve_args[@]}" \
+# The service on its defaults (the embedded SQLite job store) in a scratch data directory, on
+# port 0: it binds a free port and prints it. Its access log (one JSON line per request) goes to
+# a file, not to the terminal.
+mkdir -p "$run_dir/data"
+"$ehatune" serve --host 127.0.0.1 --port 0 --data-dir "$run_dir/data" "${serve_args[@]}" \
   > "$run_dir/serve.out" 2> "$run_dir/access.log" &
 server_pid=$!
 url=""
@@ -56,7 +59,7 @@ for _ in $(seq 100); do
   sleep 0.1
 done
 [ -n "$ready" ] || { echo "main.sh: $url/readyz never answered" >&2; exit 3; }
-echo "ehatune serve: $url (in-memory job store)" >&2
+echo "ehatune serve: $url (job store in $run_dir/data, removed at the end)" >&2
 
 rc=0
 "$ehatune" paper --url "$url" "${paper_args[@]}" || rc=$?

@@ -3,7 +3,7 @@
 # runs every test with ctest.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
-ehatune_install_missing
+ehatune_install_missing "${EHATUNE_TEST_PACKAGES[@]}"
 werror=OFF
 [ -n "${CI:-}" ] && werror=ON
 ehatune_build -DEHATUNE_BUILD_TESTS=ON -DEHATUNE_WARNINGS_AS_ERRORS="$werror"

@@ -60,7 +60,7 @@ ehatune_add_test(test_server_paper_job test_server_paper_job.cpp
                  LIBS ehatune::server PkgConfig::HTTPLIB SINGLE_PROCESS)
 target_compile_definitions(test_server_paper_job PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_server_paper_job ehatune)
-# The curl examples of the README's HTTP API section (server/API.md until the README has it).
+# The curl examples of the README's HTTP API section .
 ehatune_add_test(test_readme_curl test_readme_curl.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 target_compile_definitions(test_readme_curl PRIVATE EHATUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # `ehatune serve` as a process: settings, signals, exit status.
@@ -68,6 +68,45 @@ ehatune_add_test(test_serve_command test_serve_command.cpp LIBS ehatune::server 
 target_compile_definitions(test_serve_command PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_serve_command ehatune)
 # --- end server ----------------------------------------------------------------------------------
+
+# --- store (durable jobs: SQLite, resume, auth, `ehatune serve` for real, deploy/) --------------
+find_package(SQLite3 REQUIRED)
+# The JobStore contract for every store, then SQLite: schema, migrations, transactions, and
+# read-only, corrupt, full, foreign, newer and busy databases.
+ehatune_add_test(test_sqlite_job_store test_sqlite_job_store.cpp
+                 LIBS ehatune::server PkgConfig::HTTPLIB SQLite::SQLite3)
+target_include_directories(test_sqlite_job_store PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+# Resuming at exact points (a store dropped after k iterations), graceful shutdown, purge.
+ehatune_add_test(test_job_resume test_job_resume.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+# Bearer tokens on every /v1 route of the route table.
+ehatune_add_test(test_auth test_auth.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+target_include_directories(test_auth PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+# The real binary: configuration sources, --print-config, deploy/'s example config, startup
+# errors of an unusable database, tokens from a file.
+ehatune_add_test(test_serve_store test_serve_store.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+target_compile_definitions(test_serve_store PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>"
+                           EHATUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_serve_store ehatune)
+# The real binary killed -9 mid-job at two points (and with a cadence, and SIGTERM): the resumed
+# job is bit-identical to `ehatune tune`; finished jobs survive restarts. One process: its cases
+# share the reference run.
+ehatune_add_test(test_crash_resume test_crash_resume.cpp
+                 LIBS ehatune::server ehatune::spec PkgConfig::HTTPLIB SINGLE_PROCESS)
+target_compile_definitions(test_crash_resume PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_crash_resume ehatune)
+# 200 small jobs over 20 s on two threads, all succeeded, all there after a restart (~25 s).
+ehatune_add_test(test_store_load test_store_load.cpp
+                 LIBS ehatune::server ehatune::spec PkgConfig::HTTPLIB SINGLE_PROCESS)
+target_compile_definitions(test_store_load PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_store_load ehatune)
+# deploy/: systemd-analyze verify and security of the unit, the Dockerfile's stages, the install
+# step on this build and the run-time packages of its libraries.
+add_test(NAME test_deploy
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_deploy.sh ${PROJECT_SOURCE_DIR}
+                 ${PROJECT_BINARY_DIR})
+# Both `cmake --install` this build tree (its install_manifest.txt): one at a time.
+set_tests_properties(test_deploy PROPERTIES RESOURCE_LOCK cmake_install)
+# --- end store -----------------------------------------------------------------------------------
 
 # --- client (ehatune::client, ehatune::c, the CLI against the service) --------------------------
 # Every call against the real service in-process, and against tiny fake servers (503s, a broken
@@ -96,5 +135,5 @@ add_dependencies(test_cli_remote_paper ehatune)
 add_test(NAME installed_client_example
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/installed_client_example.sh ${CMAKE_BINARY_DIR}
                  ${PROJECT_SOURCE_DIR} ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
-set_tests_properties(installed_client_example PROPERTIES TIMEOUT 600)
+set_tests_properties(installed_client_example PROPERTIES TIMEOUT 600 RESOURCE_LOCK cmake_install)
 # --- end client ----------------------------------------------------------------------------------

@@ -42,7 +42,8 @@ timeout 300 "$cmake" --build "$work/lab" > "$work/lab-build.log" 2>&1 ||
   { cat "$work/lab-build.log"; fail "build failed"; }
 
 echo "== start the installed ehatune serve on a free port"
-"$prefix/bin/ehatune" serve --host 127.0.0.1 --port 0 --threads 2 \
+mkdir -p "$work/data"
+"$prefix/bin/ehatune" serve --host 127.0.0.1 --port 0 --threads 2 --data-dir "$work/data" \
   > "$work/serve.out" 2> "$work/serve.log" &
 server_pid=$!
 url=""

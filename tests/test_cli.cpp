@@ -47,6 +47,8 @@ struct RunResult {
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    // `simulate` and `paper` go to the service when EHATUNE_URL is set: these test the engine.
+    ::unsetenv("EHATUNE_URL");
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     dir_ = fs::temp_directory_path() /
            ("ehatune_test_cli_" + std::to_string(::getpid()) + "_" + info->name());

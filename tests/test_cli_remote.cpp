@@ -298,6 +298,29 @@ TEST_F(CliRemote, UrlFromTheEnvironmentAndSimulateOnTheServiceOrHere) {
   EXPECT_TRUE(parse(list).contains("jobs"));
 }
 
+TEST(CliRemoteAuth, TokenFromTheFlagOrTheEnvironment) {
+  server::ServerConfig config = test_config();
+  config.auth_tokens = {"lab-token"};
+  TestServer server(config);
+  const fs::path dir = fs::temp_directory_path();
+  const fs::path out = dir / ("ehatune_cli_auth_" + std::to_string(::getpid()) + ".out");
+  const fs::path err = dir / ("ehatune_cli_auth_" + std::to_string(::getpid()) + ".err");
+  const auto run = [&](const std::string& env, const std::string& args) {
+    return CliRemote::shell(env + " " + quote(EHATUNE_BINARY) + " list --url " + server.base_url() +
+                                " " + args + " >" + quote(out.string()) + " 2>" +
+                                quote(err.string()) + " </dev/null",
+                            out, err);
+  };
+  const RunResult none = run("", "");
+  EXPECT_EQ(none.exit_code, kBadUsage);
+  EXPECT_NE(none.err.find("HTTP 401"), std::string::npos) << none.err;
+  EXPECT_EQ(run("", "--token lab-token").exit_code, kOk);
+  EXPECT_EQ(run("EHATUNE_TOKEN=lab-token", "").exit_code, kOk);
+  EXPECT_EQ(run("EHATUNE_TOKEN=guess", "").exit_code, kBadUsage);
+  fs::remove(out);
+  fs::remove(err);
+}
+
 TEST_F(CliRemote, AJobCancelledByAnotherClientExitsOne) {
   const std::string spec = write("long.json", small_spec(4, 2000, 0.1).dump());
   std::thread canceller([this] {

@@ -519,6 +519,40 @@ TEST_F(ClientAgainstServer, ReadyAndRawRequests) {
   EXPECT_EQ(missing.error().http_status, 404);
 }
 
+TEST(ClientAuth, TheBearerTokenOpensTheServiceAndTheEventStream) {
+  server::ServerConfig config = test_config();
+  config.auth_tokens = {"lab-token"};
+  TestServer server(config);
+  const Client anonymous(server.base_url(), quick_options());
+  const auto refused = anonymous.submit(small_spec(4, 3, 0.05));
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().kind, ErrorKind::http);
+  EXPECT_EQ(refused.error().http_status, 401);
+  EXPECT_EQ(refused.error().attempts, 1);
+  ClientOptions wrong_token = quick_options();
+  wrong_token.bearer_token = "guess";
+  EXPECT_EQ(Client(server.base_url(), wrong_token).list().error().http_status, 403);
+  EXPECT_TRUE(anonymous.ready());  // probes stay open
+
+  ClientOptions o = quick_options();
+  o.bearer_token = "lab-token";
+  const Client c(server.base_url(), o);
+  const auto job = c.submit(small_spec(4, 3, 0.05));
+  ASSERT_TRUE(job) << job.error().describe();
+  Recorder rec;
+  std::vector<std::string> fallbacks;
+  WaitOptions w;
+  w.on_progress = rec.callback();
+  w.on_fallback = [&](const std::string& why) { fallbacks.push_back(why); };
+  w.timeout = 30s;
+  const auto done = c.wait(job->id, w);
+  ASSERT_TRUE(done) << done.error().describe();
+  EXPECT_EQ(done->status, JobState::succeeded);
+  EXPECT_EQ(rec.iterations, one_to(3));
+  EXPECT_TRUE(fallbacks.empty()) << fallbacks.front();  // the stream took the token too
+  EXPECT_TRUE(c.result(job->id));
+}
+
 // =============================================================================================
 // Retries, a server that is down, one that never answers
 

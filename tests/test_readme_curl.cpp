@@ -1,5 +1,5 @@
-// Must-show 6: every curl example of the README's "HTTP API" section (server/API.md until the
-// README has that section) runs, as written, against a real server: each `curl ` line of its
+// Must-show 6: every curl example of the README's "HTTP API" section runs, as written, against a
+// real server: each `curl ` line of its
 // ```sh blocks, in order, with the base URL pointed at the test server, exits 0.
 
 #include <cstdio>
@@ -81,12 +81,8 @@ int run_shell(const std::string& command, std::string& output) {
 }
 
 TEST(ReadmeCurl, EveryCurlExampleOfTheHttpApiSectionRunsAsWritten) {
-  std::string source = EHATUNE_SOURCE_DIR "/README.md";
-  std::vector<std::string> lines = section(read_file(source), "HTTP API");
-  if (lines.empty()) {
-    source = EHATUNE_SOURCE_DIR "/server/API.md";
-    lines = section(read_file(source), "HTTP API");
-  }
+  const std::string source = EHATUNE_SOURCE_DIR "/README.md";
+  const std::vector<std::string> lines = section(read_file(source), "HTTP API");
   const std::vector<std::string> commands = curl_lines(lines);
   ASSERT_GE(commands.size(), 10u) << "no HTTP API section with curl examples in " << source;
 

@@ -44,6 +44,9 @@ class ServeProcess {
     for (char** e = environ; *e; ++e) {
       if (!std::string(*e).starts_with("EHATUNE_")) env_s.emplace_back(*e);
     }
+    // The job database in memory (a test's own EHATUNE_DB or --db wins): these tests see the
+    // shutdown cancel running jobs, and leave no database in the default data directory.
+    env_s.emplace_back("EHATUNE_DB=:memory:");
     env_s.insert(env_s.end(), env.begin(), env.end());
     std::vector<char*> envp;
     for (auto& e : env_s) envp.push_back(e.data());

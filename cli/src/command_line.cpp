@@ -24,9 +24,13 @@ Engine (runs here, no server needed):
 
 Service:
   serve [--host 127.0.0.1] [--port 8080] [--threads N] [--max-running-jobs K] [--queue-limit Q]
-                         the HTTP/JSON tuning service, until SIGTERM or SIGINT (also from
-                         EHATUNE_HOST, EHATUNE_PORT, EHATUNE_THREADS, EHATUNE_MAX_RUNNING_JOBS,
-                         EHATUNE_QUEUE_LIMIT; flags win); access log on stderr
+        [--db PATH|:memory:] [--data-dir DIR] [--checkpoint-every N] [--checkpoint-seconds S]
+        [--retention 30d] [--auth-tokens FILE] [--config FILE] [--print-config]
+                         the HTTP/JSON tuning service, until SIGTERM or SIGINT; jobs live in an
+                         SQLite database (default DIR/ehatune.db) and survive restarts and
+                         crashes. Settings also from EHATUNE_<NAME> variables and a config file
+                         (flags > environment > file > defaults; --print-config shows them);
+                         access log on stderr
 
 Against the service (--url URL, else EHATUNE_URL, else http://127.0.0.1:8080):
   submit SPEC.json [--wait] [--quiet] [--wait-timeout S] [--idempotency-key K]

@@ -85,12 +85,8 @@ int remote_paper(const Arguments& a, std::ostream& out, std::ostream& err) {
   if (!quiet) err << "Ziegler-Nichols on " << c.url() << " ...\n";
   const auto zn = c.ziegler_nichols(spec);
   if (!zn) return report_error("paper", zn.error(), err);
-  // As run_paper_experiment (core/src/paper_experiment.cpp).
-  const PidGains zn_gains = zn->found ? zn->pid.parallel : spec.controller.gains;
-  if (!a.flag("no-warm-start") && zn->found) {
-    spec.tuner.initial = {{zn_gains.kp, zn_gains.ki, zn_gains.kd}};
-  }
-  spec.controller.gains = zn_gains;
+  spec = paper_tuning_spec(std::move(spec), *zn, !a.flag("no-warm-start"));
+  const PidGains zn_gains = spec.controller.gains;
 
   const auto job = c.submit(spec);
   if (!job) return report_error("paper", job.error(), err);

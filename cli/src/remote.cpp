@@ -153,6 +153,9 @@ int report_error(const std::string& command, const client::ClientError& e, std::
       } else {
         err << e.describe() << "\n";
       }
+      if (e.http_status == 401 || e.http_status == 403) {
+        err << "  (the service wants a bearer token: --token T or EHATUNE_TOKEN)\n";
+      }
       if (e.http_status == 409) return kExitJobFailed;
       if (e.http_status == 429 || e.http_status >= 500) return kExitUnreachable;
       return kExitBadUsage;

@@ -1,4 +1,4 @@
-// The commands that talk to the service (server/API.md) through ehatune::client: submit, status,
+// The commands that talk to the service (README.md "HTTP API") through ehatune::client: submit, status,
 // history, result, cancel, list, wait, and `simulate` when it goes to the service.
 
 #include <cstdio>

@@ -18,15 +18,19 @@ SimulationOutcome simulate_with(const JobSpec& base, ControllerType type, const 
 }
 }  // namespace
 
+JobSpec paper_tuning_spec(JobSpec spec, const ZieglerNicholsResult& zn, bool warm_start) {
+  if (!zn.found) return spec;
+  const PidGains g = zn.pid.parallel;
+  if (warm_start) spec.tuner.initial = {{g.kp, g.ki, g.kd}};
+  spec.controller.gains = g;
+  return spec;
+}
+
 PaperResult run_paper_experiment(const PaperOptions& options) {
   PaperResult out;
-  out.spec = paper_job_spec(options.seed);
-  out.zn = run_ziegler_nichols(out.spec);
-  const PidGains zn_gains = out.zn.found ? out.zn.pid.parallel : out.spec.controller.gains;
-  if (options.warm_start && out.zn.found) {
-    out.spec.tuner.initial = {{zn_gains.kp, zn_gains.ki, zn_gains.kd}};
-  }
-  out.spec.controller.gains = zn_gains;
+  out.zn = run_ziegler_nichols(paper_job_spec(options.seed));
+  out.spec = paper_tuning_spec(paper_job_spec(options.seed), out.zn, options.warm_start);
+  const PidGains zn_gains = out.spec.controller.gains;
 
   TuningControl control;
   control.threads = options.threads;

@@ -246,6 +246,13 @@ PsoResult ParticleSwarm::run(const Problem& problem, const BatchEvaluator& evalu
   SwarmState& s = result.state;
   result.stop = StopReason::iterations;
   while (s.iteration < settings_.iterations) {
+    // The stall rule is checked before each iteration, so a swarm restored at a stall point
+    // stops where the uninterrupted run stopped.
+    if (settings_.stall_iterations > 0 && s.iteration > 0 &&
+        s.iteration - s.last_improvement >= settings_.stall_iterations) {
+      result.stop = StopReason::stalled;
+      break;
+    }
     if (control.cancel.cancelled()) {
       result.stop = StopReason::cancelled;
       break;
@@ -261,12 +268,6 @@ PsoResult ParticleSwarm::run(const Problem& problem, const BatchEvaluator& evalu
     }
     result.history.push_back(*report);
     if (control.observer) control.observer(*report, s);
-    if (settings_.stall_iterations > 0 &&
-        s.iteration - s.last_improvement >= settings_.stall_iterations &&
-        s.iteration < settings_.iterations) {
-      result.stop = StopReason::stalled;
-      break;
-    }
   }
   result.elapsed_seconds = elapsed();
   return result;

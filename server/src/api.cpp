@@ -306,8 +306,27 @@ void Api::get_job(const httplib::Request& req, httplib::Response& res) {
 }
 
 void Api::cancel_job(const httplib::Request& req, httplib::Response& res) {
-  only_params(req, {});
+  only_params(req, {"purge"});
   const std::string id = existing_job(req).id;
+  const std::string purge = req.has_param("purge") ? req.get_param_value("purge") : "false";
+  if (purge != "true" && purge != "false") {
+    throw ApiError(400, "invalid_parameter",
+                   "query parameter \"purge\" must be true or false, got \"" + purge + "\"",
+                   "query:purge");
+  }
+  if (purge == "true") {
+    switch (c_.jobs->purge(id)) {
+      case JobManager::PurgeResult::not_found:
+        throw ApiError(404, "job_not_found", "no job \"" + id + "\"");
+      case JobManager::PurgeResult::not_finished:
+        throw ApiError(409, "job_not_finished",
+                       id + " has not finished; cancel it (DELETE without purge) and purge it "
+                            "once it has ended");
+      case JobManager::PurgeResult::purged:
+        send_json(res, 200, json{{"id", id}, {"purged", true}});
+        return;
+    }
+  }
   const CancelResult r = c_.jobs->cancel(id);
   const JobSummary job = *c_.jobs->find(id);
   switch (r) {

@@ -2,8 +2,8 @@
 
 #include <charconv>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 namespace ehatune::server {
@@ -26,8 +26,9 @@ double parse_seconds(std::string_view value, std::string_view source) {
   const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), out);
   if (value.empty() || ec != std::errc() || ptr != value.data() + value.size() ||
       !std::isfinite(out) || out < 0.0) {
-    throw std::invalid_argument(std::string(source) + ": expected a number of seconds >= 0, got \"" +
-                                std::string(value) + "\"");
+    throw std::invalid_argument(std::string(source) +
+                                ": expected a number of seconds >= 0, got \"" + std::string(value) +
+                                "\"");
   }
   return out;
 }
@@ -81,8 +82,8 @@ std::string format_duration(std::chrono::seconds d) {
 
 const std::vector<std::string>& setting_names() {
   static const std::vector<std::string> names{
-      "host",     "port", "threads",          "max-running-jobs",   "queue-limit",
-      "data-dir", "db",   "checkpoint-every", "checkpoint-seconds", "retention",
+      "host",       "port", "threads",          "max-running-jobs",   "queue-limit",
+      "data-dir",   "db",   "checkpoint-every", "checkpoint-seconds", "retention",
       "auth-tokens"};
   return names;
 }
@@ -105,8 +106,9 @@ void apply_setting(ServerConfig& config, std::string_view name, std::string_view
     config.queue_limit = parse_unsigned(value, 1'000'000, source);
   } else if (name == "data-dir" || name == "db" || name == "auth-tokens") {
     if (value.empty()) throw std::invalid_argument(std::string(source) + ": empty path");
-    (name == "data-dir" ? config.data_dir : name == "db" ? config.db : config.auth_tokens_file) =
-        std::string(value);
+    (name == "data-dir" ? config.data_dir
+     : name == "db"     ? config.db
+                        : config.auth_tokens_file) = std::string(value);
   } else if (name == "checkpoint-every") {
     config.checkpoint_every = parse_unsigned(value, 1'000'000, source);
   } else if (name == "checkpoint-seconds") {

@@ -102,13 +102,17 @@ struct JobManager::Impl {
         running.emplace(job.id, token);
       }
       std::optional<SwarmState> swarm;
-      JobOutcome outcome = run_job(job, token, swarm);
+      bool store_failed = false;
+      JobOutcome outcome = run_job(job, token, swarm, store_failed);
       {
         const std::lock_guard lock(mutex);
         const bool suspend = suspending && outcome.status == JobStatus::cancelled &&
                              !user_cancelled.contains(job.id);
         try {
-          if (suspend) {
+          if (store_failed) {
+            // The durable store could not record an iteration (full, read-only, ...): the job
+            // stays as it last recorded it, and the next start resumes it from its checkpoint.
+          } else if (suspend) {
             store->suspend(job.id, swarm);  // stays running; the next start resumes it
           } else {
             store->finish(job.id, outcome);
@@ -126,7 +130,7 @@ struct JobManager::Impl {
 
   /// Runs one job to its outcome (and its final swarm); never throws.
   JobOutcome run_job(const QueuedJob& job, const CancelToken& token,
-                     std::optional<SwarmState>& final_swarm) {
+                     std::optional<SwarmState>& final_swarm, bool& store_failed) {
     JobOutcome out;
     try {
       store->mark_running(job.id, now());
@@ -200,6 +204,11 @@ struct JobManager::Impl {
       } else {
         out.status = JobStatus::succeeded;
       }
+    } catch (const StoreError& e) {
+      // A durable store keeps the job resumable rather than failing it for the disk's sake.
+      store_failed = store->durable();
+      out.status = JobStatus::failed;
+      out.error = JobError{"store_unavailable", e.what()};
     } catch (const std::exception& e) {
       out.status = JobStatus::failed;
       out.error = JobError{"job_error", e.what()};
@@ -233,7 +242,11 @@ struct JobManager::Impl {
         continue;
       }
       ResumePoint point = store->rewind(j.id);
-      QueuedJob q{j.id, std::move(spec), j.spec, std::move(point.swarm), std::move(point.history),
+      QueuedJob q{j.id,
+                  std::move(spec),
+                  j.spec,
+                  std::move(point.swarm),
+                  std::move(point.history),
                   j.cancel_requested};
       if (q.resume) {
         ++recovery.resumed;
@@ -299,7 +312,7 @@ SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempote
     NewJob job{spec.name, normalised, iteration_budget(spec), idempotency_key, fingerprint, now()};
     out.job = impl_->store->insert(job);
     out.created = true;
-    impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised)});
+    impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised), {}, {}, false});
   }
   impl_->work_ready.notify_one();
   impl_->bump();

@@ -7,7 +7,9 @@
 #include <ostream>
 #include <thread>
 
+#include "ehatune/server/config_file.hpp"
 #include "ehatune/server/service.hpp"
+#include "ehatune/server/sqlite_job_store.hpp"
 
 namespace ehatune::server {
 
@@ -45,7 +47,27 @@ class BlockedSignals {
 
 int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
   const BlockedSignals signals;  // before any thread starts
-  Service service(config, ServiceOptions{&log, nullptr, {}});
+  // The job database (none given: in memory, for callers that build a ServerConfig themselves).
+  if (!config.db.empty()) prepare_data_dir(config);
+  std::unique_ptr<JobStore> store =
+      config.db.empty() ? make_memory_job_store() : open_sqlite_job_store(store_options(config));
+  const bool durable = store->durable();
+  Service service(config, ServiceOptions{&log, std::move(store), {}});
+  if (!config.db.empty()) {
+    const JobManager::RecoveryReport& r = service.jobs().recovery();
+    std::size_t jobs = 0;
+    for (std::size_t n : service.jobs().stats().jobs.by_status) jobs += n;
+    out << "ehatune serve: job database " << config.db << " (schema " << sqlite_schema_version()
+        << ", " << jobs << " job(s)" << (durable ? "" : ", in memory: jobs end with the process")
+        << "); resumed " << r.resumed << ", restarted " << r.restarted << ", requeued "
+        << r.requeued << " job(s)"
+        << (r.failed ? ", " + std::to_string(r.failed) + " could not be resumed" : "") << std::endl;
+  }
+  out << "ehatune serve: authentication "
+      << (config.auth_tokens.empty() ? std::string("off")
+                                     : "on (" + std::to_string(config.auth_tokens.size()) +
+                                           " bearer token(s) from " + config.auth_tokens_file + ")")
+      << std::endl;
   const int port = service.bind();
   out << "ehatune serve: listening on http://" << config.host << ":" << port << " (threads "
       << (config.threads == 0 ? std::thread::hardware_concurrency() : config.threads)
@@ -66,7 +88,12 @@ int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
   const JobManager::ShutdownReport report = service.shutdown();
   listener.join();
   out << "ehatune serve: stopped; cancelled " << report.cancelled_running << " running and "
-      << report.cancelled_queued << " queued job(s)" << std::endl;
+      << report.cancelled_queued << " queued job(s)";
+  if (durable) {
+    out << "; kept " << report.suspended_running << " running and " << report.kept_queued
+        << " queued job(s), which continue at the next start";
+  }
+  out << std::endl;
   return 0;
 }
 

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "api.hpp"
+#include "auth.hpp"
 #include "ehatune/server/access_log.hpp"
 #include "ehatune/server/http_metrics.hpp"
 #include "ehatune/server/routes.hpp"
@@ -79,6 +80,7 @@ struct Service::Impl {
   ServerConfig config;
   AccessLog access_log;
   HttpMetrics metrics;
+  detail::BearerAuth auth{config.auth_tokens};  // off without tokens
   JobManager jobs;
   SyncRunner sync;
   std::atomic<std::uint64_t> sync_plant_steps{0};
@@ -119,6 +121,26 @@ struct Service::Impl {
       detail::streamed_bytes() = 0;
       const std::string route = match_route_path(req.path);
       if (!route.empty()) t_request.route = route;
+      if (auth.enabled() && detail::BearerAuth::protects(req.path)) {
+        const auto verdict = auth.check(req.get_header_value("Authorization"));
+        if (verdict != detail::BearerAuth::Verdict::allowed) {
+          // The body (if any) is not read: close the connection after the answer.
+          if (req.has_header("Content-Length") || req.has_header("Transfer-Encoding")) {
+            res.set_header("Connection", "close");
+          }
+          const bool missing = verdict == detail::BearerAuth::Verdict::missing;
+          detail::send_error(
+              res, missing ? ApiError(401, "unauthorized",
+                                      "this route needs an `Authorization: Bearer <token>` header",
+                                      "header:Authorization",
+                                      {{"WWW-Authenticate", "Bearer realm=\"ehatune\""}})
+                           : ApiError(403, "forbidden", "the bearer token is not valid here",
+                                      "header:Authorization",
+                                      {{"WWW-Authenticate",
+                                        "Bearer realm=\"ehatune\", error=\"invalid_token\""}}));
+          return httplib::Server::HandlerResponse::Handled;
+        }
+      }
       const bool routed = kRoutedMethods.contains(req.method);
       const bool unframed_body =
           kBodyMethods.contains(req.method) && !req.has_header("Content-Length") &&
@@ -185,13 +207,18 @@ struct Service::Impl {
   /// exception handler (500).
   template <class Handler>
   auto guarded(Handler handler) {
-    return [handler](const Request& req, Response& res, auto&&... reader) {
+    const std::string retry = std::to_string(config.retry_after_seconds);
+    return [handler, retry](const Request& req, Response& res, auto&&... reader) {
       try {
         handler(req, res, reader...);
       } catch (const ApiError& e) {
         detail::send_error(res, e);
       } catch (const spec::SpecError& e) {
         detail::send_error(res, ApiError(400, e.code(), e.what(), e.path()));
+      } catch (const StoreError& e) {
+        // The job database cannot do it (full, read-only, corrupt, busy): nothing was changed.
+        detail::send_error(
+            res, ApiError(503, "store_unavailable", e.what(), "", {{"Retry-After", retry}}));
       }
     };
   }

@@ -19,6 +19,7 @@
 #include <mutex>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 
 #include "ehatune/spec/swarm_state_json.hpp"
 #include "sqlite.hpp"
@@ -43,11 +44,6 @@ std::int64_t to_ns(TimePoint t) {
 
 TimePoint from_ns(std::int64_t ns) {
   return TimePoint(std::chrono::duration_cast<TimePoint::duration>(std::chrono::nanoseconds(ns)));
-}
-
-std::optional<std::int64_t> to_ns(const std::optional<TimePoint>& t) {
-  if (!t) return std::nullopt;
-  return to_ns(*t);
 }
 
 std::string dump(const json& j) {
@@ -119,13 +115,15 @@ void bind_best(Statement& s, int first, const std::optional<JobBest>& best) {
 class LockFile {
  public:
   explicit LockFile(const std::string& db_path) : path_(db_path + ".lock") {
-    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    // A lock file another user left: a read-only descriptor locks as well.
+    if (fd_ < 0 && errno == EACCES) fd_ = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd_ < 0) {
       const int e = errno;
       const bool denied = e == EACCES || e == EROFS || e == EPERM;
       throw StoreError(denied ? StoreError::Kind::read_only : StoreError::Kind::unavailable,
-                       "job database " + db_path + ": cannot create the lock file " + path_ +
-                           ": " + std::strerror(e) +
+                       "job database " + db_path + ": cannot create the lock file " + path_ + ": " +
+                           std::strerror(e) +
                            (denied ? " (its directory is not writable by this user)" : ""));
     }
     if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
@@ -170,26 +168,28 @@ class SqliteJobStore final : public JobStore {
     }
     sqlite3_busy_timeout(db.handle(), static_cast<int>(options_.busy_timeout.count()));
     // The first read: a file that is not a database fails here (SQLITE_NOTADB).
-    const bool fresh = detail::schema_version(db) == 0;
+    const int version = detail::schema_version(db);
+    const bool fresh = version == 0;
+    if (version > sqlite_schema_version()) detail::migrate(db, detail::migrations());  // refuses
+    if (fresh) db.exec("PRAGMA auto_vacuum = INCREMENTAL");  // before anything is written
     if (file) {
       const auto mode = db.scalar_text("PRAGMA journal_mode = WAL");
       if (mode.value_or("") != "wal") {
-        throw StoreError(StoreError::Kind::unavailable,
-                         "job database " + options_.path + ": cannot switch to WAL mode (got \"" +
-                             mode.value_or("") + "\")");
+        throw StoreError(StoreError::Kind::unavailable, "job database " + options_.path +
+                                                            ": cannot switch to WAL mode (got \"" +
+                                                            mode.value_or("") + "\")");
       }
     }
     db.exec("PRAGMA synchronous = FULL");  // a committed write survives a power cut
     db.exec("PRAGMA foreign_keys = ON");
     if (options_.integrity_check && !fresh) check_integrity(db);
-    if (fresh) db.exec("PRAGMA auto_vacuum = INCREMENTAL");  // only before the first table
     detail::migrate(db, detail::migrations());
     if (options_.max_page_count) {
       db.exec("PRAGMA max_page_count = " + std::to_string(*options_.max_page_count));
     }
     if (file) {
-      reader_ = std::make_unique<Database>(options_.path,
-                                           SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX);
+      reader_ =
+          std::make_unique<Database>(options_.path, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX);
       sqlite3_busy_timeout(reader_->handle(), static_cast<int>(options_.busy_timeout.count()));
     }
     if (options_.retention.count() > 0) {
@@ -279,12 +279,11 @@ class SqliteJobStore final : public JobStore {
       cadence = cadence_.emplace(seq, Cadence{0, SteadyClock::now()}).first;
     }
     const auto t = SteadyClock::now();
-    const bool due =
-        (options_.checkpoint_every > 0 &&
-         iteration >= cadence->second.iteration + options_.checkpoint_every) ||
-        (options_.checkpoint_seconds > 0.0 &&
-         std::chrono::duration<double>(t - cadence->second.time).count() >=
-             options_.checkpoint_seconds);
+    const bool due = (options_.checkpoint_every > 0 &&
+                      iteration >= cadence->second.iteration + options_.checkpoint_every) ||
+                     (options_.checkpoint_seconds > 0.0 &&
+                      std::chrono::duration<double>(t - cadence->second.time).count() >=
+                          options_.checkpoint_seconds);
 
     Transaction tx(db);
     db.query("INSERT INTO history (job, iteration, entry) VALUES (?, ?, ?)")
@@ -387,8 +386,9 @@ class SqliteJobStore final : public JobStore {
     }
     const std::size_t kept = point.swarm ? point.swarm->iteration : 0;
     {
-      Query q = db.query("SELECT iteration, entry FROM history WHERE job = ? AND iteration <= ? "
-                         "ORDER BY iteration");
+      Query q = db.query(
+          "SELECT iteration, entry FROM history WHERE job = ? AND iteration <= ? "
+          "ORDER BY iteration");
       q->bind(1, seq).bind(2, to_int(kept));
       while (q->step()) point.history.push_back(json::parse(q->text(1)));
     }
@@ -432,8 +432,8 @@ class SqliteJobStore final : public JobStore {
       if (!q->step()) throw std::logic_error("job store: no job " + std::string(id));
       recorded = to_size(q->integer(0));
       if (!q->is_null(3)) {
-        best = JobBest{q->is_null(1) ? std::nan("") : q->real(1), q->text(2),
-                       json::parse(q->text(3))};
+        best =
+            JobBest{q->is_null(1) ? std::nan("") : q->real(1), q->text(2), json::parse(q->text(3))};
       }
     }
     // The swarm is the state after the last recorded iteration; anything else is not kept.
@@ -482,8 +482,8 @@ class SqliteJobStore final : public JobStore {
     const auto seq = job_sequence(id);
     if (!seq) return std::nullopt;
     return read([&](Database& db) -> std::optional<JobSummary> {
-      Query q = db.query("SELECT " + std::string(kSummaryColumns) +
-                         " FROM jobs WHERE sequence = ?");
+      Query q =
+          db.query("SELECT " + std::string(kSummaryColumns) + " FROM jobs WHERE sequence = ?");
       q->bind(1, static_cast<std::int64_t>(*seq));
       if (!q->step()) return std::nullopt;
       return read_summary(*q);
@@ -510,9 +510,8 @@ class SqliteJobStore final : public JobStore {
       } else {
         q->bind_null(1);
       }
-      const std::uint64_t before =
-          std::min<std::uint64_t>(query.before_sequence.value_or(UINT64_MAX),
-                                  static_cast<std::uint64_t>(INT64_MAX));
+      const std::uint64_t before = std::min<std::uint64_t>(
+          query.before_sequence.value_or(UINT64_MAX), static_cast<std::uint64_t>(INT64_MAX));
       q->bind(2, static_cast<std::int64_t>(before)).bind(3, to_int(query.limit) + 1);
       JobPage page;
       while (q->step()) {
@@ -555,8 +554,8 @@ class SqliteJobStore final : public JobStore {
         if (!q->step()) return std::nullopt;
       }
       std::vector<json> out;
-      Query q = db.query(
-          "SELECT entry FROM history WHERE job = ? AND iteration > ? ORDER BY iteration");
+      Query q =
+          db.query("SELECT entry FROM history WHERE job = ? AND iteration > ? ORDER BY iteration");
       q->bind(1, static_cast<std::int64_t>(*seq))
           .bind(2, static_cast<std::int64_t>(std::min<std::size_t>(since, INT64_MAX)));
       while (q->step()) out.push_back(json::parse(q->text(0)));
@@ -595,7 +594,7 @@ class SqliteJobStore final : public JobStore {
 
   /// Runs `f` on the reader connection (the writer's for an in-memory database) under its lock.
   template <class F>
-  auto read(F f) const {
+  auto read(F f) const -> std::invoke_result_t<F&, Database&> {
     if (reader_) {
       const std::lock_guard lock(read_mutex_);
       return f(*reader_);
@@ -622,12 +621,17 @@ class SqliteJobStore final : public JobStore {
   }
 
   static void check_integrity(Database& db) {
-    Statement s(db, "PRAGMA quick_check");
     std::string problems;
-    while (s.step()) {
-      const std::string line = s.text(0);
-      if (line == "ok") continue;
-      if (problems.size() < 400) problems += (problems.empty() ? "" : "; ") + line;
+    try {
+      Statement s(db, "PRAGMA quick_check");
+      while (s.step()) {
+        const std::string line = s.text(0);
+        if (line == "ok") continue;
+        if (problems.size() < 400) problems += (problems.empty() ? "" : "; ") + line;
+      }
+    } catch (const StoreError& e) {
+      if (e.kind() != StoreError::Kind::corrupt) throw;
+      problems = e.what();
     }
     if (!problems.empty()) {
       throw StoreError(StoreError::Kind::corrupt,

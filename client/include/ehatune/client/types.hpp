@@ -1,6 +1,6 @@
 #pragma once
 /// @file types.hpp
-/// The service's JSON documents (server/API.md) as typed values. Numbers, gains and metrics are
+/// The service's JSON documents (README.md "HTTP API") as typed values. Numbers, gains and metrics are
 /// the engine's own types (ehatune::Metrics, PidGains, ZieglerNicholsResult), read from the JSON
 /// that ehatune::spec writes; each value also keeps the server's document in `raw`, so nothing
 /// the server sends is lost.

@@ -41,6 +41,11 @@ struct PaperResult {
 /// The paper scenario as a job spec: `JobSpec{}` with the given seed (and ZN warm start).
 [[nodiscard]] JobSpec paper_job_spec(std::uint64_t seed = 1);
 
+/// The PSO job after ZN: `spec` with the ZN PID gains (parallel form) as the controller gains
+/// and, with `warm_start`, as the first swarm's seed particle. Unchanged gains when ZN failed.
+[[nodiscard]] JobSpec paper_tuning_spec(JobSpec spec, const ZieglerNicholsResult& zn,
+                                        bool warm_start);
+
 [[nodiscard]] PaperResult run_paper_experiment(const PaperOptions& options = {});
 
 }  // namespace ehatune

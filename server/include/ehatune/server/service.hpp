@@ -2,7 +2,7 @@
 /// @file service.hpp
 /// The tuning service: the HTTP/JSON API (cpp-httplib) over a JobManager. Handlers are thin:
 /// they parse and check the request, call the manager (or the synchronous runner) and write
-/// JSON. See server/API.md for the endpoints and status codes.
+/// JSON. See README.md "HTTP API" for the endpoints and status codes.
 
 #include <iosfwd>
 #include <memory>
