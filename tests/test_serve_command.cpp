@@ -2,123 +2,34 @@
 // bound address on stdout, graceful shutdown on SIGTERM/SIGINT with exit status 0 and running
 // jobs cancelled, the access log on stderr, and bad settings refused with exit status 2.
 
-#include <fcntl.h>
-#include <poll.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 
-#include <fstream>
 #include <regex>
 
+#include "serve_process.hpp"
 #include "server_test_support.hpp"
-
-#ifndef EHATUNE_BINARY
-#error "EHATUNE_BINARY must name the ehatune executable"
-#endif
-
-extern char** environ;
 
 namespace ehatune::test {
 namespace {
 
-/// A child `ehatune serve` with stdout on a pipe and stderr in a file.
-class ServeProcess {
+/// A child `ehatune serve ARGS` with its job database in memory (a test's own --db wins): these
+/// tests see the shutdown cancel running jobs, and leave no database in the default data directory.
+class ServeProcess : public EhatuneProcess {
  public:
   ServeProcess(const std::vector<std::string>& args, const std::vector<std::string>& env)
-      : log_path_(::testing::TempDir() + "ehatune_serve_" + std::to_string(::getpid()) + ".log") {
-    int out[2];
-    if (::pipe(out) != 0) throw std::runtime_error("pipe");
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, out[1], STDOUT_FILENO);
-    posix_spawn_file_actions_addclose(&actions, out[0]);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, log_path_.c_str(),
-                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    std::vector<std::string> argv_s{EHATUNE_BINARY, "serve"};
-    argv_s.insert(argv_s.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& a : argv_s) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    std::vector<std::string> env_s;
-    for (char** e = environ; *e; ++e) {
-      if (!std::string(*e).starts_with("EHATUNE_")) env_s.emplace_back(*e);
-    }
-    // The job database in memory (a test's own EHATUNE_DB or --db wins): these tests see the
-    // shutdown cancel running jobs, and leave no database in the default data directory.
-    env_s.emplace_back("EHATUNE_DB=:memory:");
-    env_s.insert(env_s.end(), env.begin(), env.end());
-    std::vector<char*> envp;
-    for (auto& e : env_s) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    if (posix_spawn(&pid_, EHATUNE_BINARY, &actions, nullptr, argv.data(), envp.data()) != 0) {
-      throw std::runtime_error("posix_spawn");
-    }
-    posix_spawn_file_actions_destroy(&actions);
-    ::close(out[1]);
-    out_ = out[0];
-  }
-  ~ServeProcess() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    ::close(out_);
-    std::remove(log_path_.c_str());
-  }
-
-  /// Reads stdout until a line matches `pattern` or the timeout passes; returns that line.
-  std::string read_line_matching(const std::regex& pattern,
-                                 std::chrono::milliseconds timeout = 10s) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      for (auto nl = buffer_.find('\n'); nl != std::string::npos; nl = buffer_.find('\n')) {
-        std::string line = buffer_.substr(0, nl);
-        buffer_.erase(0, nl + 1);
-        seen_ += line + "\n";
-        if (std::regex_search(line, pattern)) return line;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-          deadline - std::chrono::steady_clock::now());
-      if (left.count() <= 0) return {};
-      pollfd p{out_, POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) return {};
-      char chunk[4096];
-      const ssize_t n = ::read(out_, chunk, sizeof chunk);
-      if (n <= 0) return {};
-      buffer_.append(chunk, static_cast<std::size_t>(n));
-    }
-  }
-
-  /// Waits for the process to exit; its exit status, or -1 on timeout or a signal death.
-  int wait(std::chrono::milliseconds timeout = 30s) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(5ms);
-    }
-    return -1;
-  }
-
-  void signal(int s) const { ::kill(pid_, s); }
-  [[nodiscard]] std::string log() const {
-    std::ifstream in(log_path_);
-    std::ostringstream text;
-    text << in.rdbuf();
-    return text.str();
-  }
-  [[nodiscard]] const std::string& seen() const { return seen_; }
+      : EhatuneProcess(with_command(args), with_memory_db(env)) {}
 
  private:
-  std::string log_path_;
-  pid_t pid_ = -1;
-  int out_ = -1;
-  std::string buffer_;
-  std::string seen_;
+  static std::vector<std::string> with_command(const std::vector<std::string>& args) {
+    std::vector<std::string> all{"serve"};
+    all.insert(all.end(), args.begin(), args.end());
+    return all;
+  }
+  static std::vector<std::string> with_memory_db(const std::vector<std::string>& env) {
+    std::vector<std::string> all{"EHATUNE_DB=:memory:"};
+    all.insert(all.end(), env.begin(), env.end());
+    return all;
+  }
 };
 
 int port_of(const std::string& listening_line) {
