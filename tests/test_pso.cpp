@@ -26,7 +26,14 @@
 #include "ehatune/core/pso.hpp"
 #include "ehatune/core/rng.hpp"
 
+#include "bitwise_equality.hpp"
+
 namespace {
+
+using ehatune::test::expect_same_history;
+using ehatune::test::expect_same_report;
+using ehatune::test::expect_same_state;
+using ehatune::test::same_bits;
 
 using ehatune::BatchEvaluator;
 using ehatune::Evaluation;
@@ -108,56 +115,6 @@ PsoSettings settings(std::size_t particles, std::size_t iterations, std::uint64_
   s.iterations = iterations;
   s.seed = seed;
   return s;
-}
-
-// ---- bit-for-bit comparison helpers
-// --------------------------------------------------------------
-
-bool same_bits(double a, double b) {
-  return std::memcmp(&a, &b, sizeof(double)) == 0;
-}
-
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() &&
-         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
-}
-
-void expect_same_report(const IterationReport& a, const IterationReport& b) {
-  EXPECT_EQ(a.iteration, b.iteration);
-  EXPECT_EQ(a.evaluations, b.evaluations);
-  EXPECT_TRUE(same_bits(a.gbest_position, b.gbest_position)) << "iteration " << a.iteration;
-  EXPECT_TRUE(same_bits(a.gbest_cost, b.gbest_cost)) << "iteration " << a.iteration;
-  EXPECT_EQ(a.gbest_status, b.gbest_status);
-  EXPECT_TRUE(same_bits(a.best_cost, b.best_cost)) << "iteration " << a.iteration;
-  ASSERT_EQ(a.mean_cost.has_value(), b.mean_cost.has_value());
-  if (a.mean_cost) {
-    EXPECT_TRUE(same_bits(*a.mean_cost, *b.mean_cost));
-  }
-  EXPECT_EQ(a.failed, b.failed);
-  EXPECT_TRUE(same_bits(a.diversity, b.diversity)) << "iteration " << a.iteration;
-}
-
-void expect_same_history(const std::vector<IterationReport>& a,
-                         const std::vector<IterationReport>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) expect_same_report(a[i], b[i]);
-}
-
-void expect_same_state(const SwarmState& a, const SwarmState& b) {
-  EXPECT_EQ(a.iteration, b.iteration);
-  EXPECT_EQ(a.evaluations, b.evaluations);
-  EXPECT_EQ(a.dimension, b.dimension);
-  EXPECT_TRUE(same_bits(a.positions, b.positions));
-  EXPECT_TRUE(same_bits(a.velocities, b.velocities));
-  EXPECT_TRUE(same_bits(a.pbest_positions, b.pbest_positions));
-  EXPECT_TRUE(same_bits(a.pbest_costs, b.pbest_costs));
-  EXPECT_EQ(a.pbest_status, b.pbest_status);
-  EXPECT_TRUE(same_bits(a.gbest_position, b.gbest_position));
-  EXPECT_TRUE(same_bits(a.gbest_cost, b.gbest_cost));
-  EXPECT_EQ(a.gbest_status, b.gbest_status);
-  EXPECT_EQ(a.rng, b.rng);
-  EXPECT_EQ(a.last_improvement, b.last_improvement);
-  EXPECT_TRUE(same_bits(a.stall_reference_cost, b.stall_reference_cost));
 }
 
 // ---- convergence ------------------------------------------------------------------------------

@@ -26,7 +26,12 @@
 #include "ehatune/spec/spec_error.hpp"
 #include "ehatune/spec/swarm_state_json.hpp"
 
+#include "bitwise_equality.hpp"
+
 namespace {
+
+using ehatune::test::expect_same_state;
+using ehatune::test::same_bits;
 
 using ehatune::BatchEvaluator;
 using ehatune::ParticleSwarm;
@@ -43,33 +48,6 @@ std::set<std::string> keys_of(const json& object) {
   std::set<std::string> keys;
   for (const auto& [key, value] : object.items()) keys.insert(key);
   return keys;
-}
-
-bool same_bits(double a, double b) {
-  return std::memcmp(&a, &b, sizeof a) == 0;
-}
-
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() &&
-         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
-}
-
-/// Every field of two swarm states, doubles bit for bit.
-void expect_same_state(const SwarmState& a, const SwarmState& b) {
-  EXPECT_EQ(a.iteration, b.iteration);
-  EXPECT_EQ(a.evaluations, b.evaluations);
-  EXPECT_EQ(a.dimension, b.dimension);
-  EXPECT_TRUE(same_bits(a.positions, b.positions));
-  EXPECT_TRUE(same_bits(a.velocities, b.velocities));
-  EXPECT_TRUE(same_bits(a.pbest_positions, b.pbest_positions));
-  EXPECT_TRUE(same_bits(a.pbest_costs, b.pbest_costs));
-  EXPECT_EQ(a.pbest_status, b.pbest_status);
-  EXPECT_TRUE(same_bits(a.gbest_position, b.gbest_position));
-  EXPECT_TRUE(same_bits(a.gbest_cost, b.gbest_cost)) << a.gbest_cost << " vs " << b.gbest_cost;
-  EXPECT_EQ(a.gbest_status, b.gbest_status);
-  EXPECT_EQ(a.rng, b.rng);
-  EXPECT_EQ(a.last_improvement, b.last_improvement);
-  EXPECT_TRUE(same_bits(a.stall_reference_cost, b.stall_reference_cost));
 }
 
 /// to_json -> text -> parse -> swarm_state_from_json.

@@ -21,7 +21,12 @@
 #include "ehatune/core/simulator.hpp"
 #include "ehatune/core/tuning_problem.hpp"
 
+#include "bitwise_equality.hpp"
+
 namespace {
+
+using ehatune::test::expect_same_history;
+using ehatune::test::same_bits;
 
 using ehatune::ControllerParams;
 using ehatune::ControllerTuningProblem;
@@ -150,32 +155,6 @@ TEST(TuningProblem, UnusableCandidateIsAFailureNotAnException) {
 
 // ---- a small PSO tuning on the rig: bit-identical history
 // ------------------------------------------
-
-bool same_bits(double a, double b) {
-  return std::memcmp(&a, &b, sizeof(double)) == 0;
-}
-
-void expect_same_history(const std::vector<ehatune::IterationReport>& a,
-                         const std::vector<ehatune::IterationReport>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].iteration, b[i].iteration);
-    EXPECT_EQ(a[i].evaluations, b[i].evaluations);
-    ASSERT_EQ(a[i].gbest_position.size(), b[i].gbest_position.size());
-    for (std::size_t d = 0; d < a[i].gbest_position.size(); ++d) {
-      EXPECT_TRUE(same_bits(a[i].gbest_position[d], b[i].gbest_position[d]));
-    }
-    EXPECT_TRUE(same_bits(a[i].gbest_cost, b[i].gbest_cost)) << "iteration " << i + 1;
-    EXPECT_EQ(a[i].gbest_status, b[i].gbest_status);
-    EXPECT_TRUE(same_bits(a[i].best_cost, b[i].best_cost));
-    ASSERT_EQ(a[i].mean_cost.has_value(), b[i].mean_cost.has_value());
-    if (a[i].mean_cost) {
-      EXPECT_TRUE(same_bits(*a[i].mean_cost, *b[i].mean_cost));
-    }
-    EXPECT_EQ(a[i].failed, b[i].failed);
-    EXPECT_TRUE(same_bits(a[i].diversity, b[i].diversity));
-  }
-}
 
 TEST(TuningProblem, SmallPsoTuningIsDeterministic) {
   const auto problem = paper_problem(ControllerType::smc_pid, ehatune::SimConfig{0.1, 1e-3, 1e-5});
