@@ -11,8 +11,9 @@ EHATUNE_PACKAGES=(
   libeigen3-dev libtbb-dev nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
-# What only the tests need besides (systemd-analyze verifies deploy/ehatune.service).
-EHATUNE_TEST_PACKAGES=(systemd)
+# What only the tests need besides: systemd-analyze verifies deploy/ehatune.service, script(1)
+# gives the CLI tests a pseudo-terminal.
+EHATUNE_TEST_PACKAGES=(systemd bsdutils)
 # What the installed `ehatune` needs at run time (the Dockerfile's runtime stage): the shared
 # libraries it links, and curl for the container's health check.
 EHATUNE_RUNTIME_PACKAGES=(libtbb12 libsqlite3-0 libcpp-httplib0.11 curl ca-certificates)

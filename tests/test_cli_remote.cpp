@@ -407,13 +407,20 @@ bool have_script() {
   return std::system("command -v script >/dev/null 2>&1") == 0;
 }
 
+/// `script` running `inner` on a fresh pseudo-terminal. script starts `$SHELL -c inner`; dash (the
+/// /bin/sh of Debian) forks for it and, as a non-interactive shell, dies of the terminal's SIGINT
+/// itself, so script would report 130 whatever ehatune returned. `exec` puts ehatune in the
+/// shell's place, so what script reports is ehatune's own exit code, with any $SHELL.
+std::string in_a_terminal(const std::string& inner) {
+  return "script -qec " + quote("exec " + inner) + " /dev/null";
+}
+
 TEST_F(CliRemote, ProgressBarRedrawsOneLineOnATerminal) {
-  if (!have_script()) GTEST_SKIP() << "util-linux script is not installed";
+  ASSERT_TRUE(have_script()) << "script(1) is missing: deploy/test.sh installs it (bsdutils)";
   const std::string spec = write("eight.json", small_spec(4, 8, 0.05).dump());
   const fs::path out = dir_ / "tty.txt";
   const std::string inner = binary() + " submit " + quote(spec) + " --wait" + url_flag();
-  const RunResult r = shell(
-      "script -qec " + quote(inner) + " /dev/null </dev/null >" + quote(out.string()), out, "");
+  const RunResult r = shell(in_a_terminal(inner) + " </dev/null >" + quote(out.string()), out, "");
   ASSERT_EQ(r.exit_code, kOk) << r.out;
   // The bar: drawn at 0, then redrawn in place with \r (the first and the last iteration always).
   EXPECT_GE(count(r.out, "\r[....................] 0/8  job-"), 1U) << r.out;
@@ -449,13 +456,12 @@ RunResult ctrl_c_in_a_terminal(const fs::path& dir, const std::string& id, const
   const fs::path out = dir / "tty.txt";
   const std::string inner = quote(EHATUNE_BINARY) + " wait " + id + " --url " + url;
   const std::string feeder = write_feeder(dir, out, answer);
-  return CliRemote::shell("sh " + quote(feeder) + " | script -qec " + quote(inner) +
-                              " /dev/null >" + quote(out.string()),
-                          out, "");
+  return CliRemote::shell(
+      "sh " + quote(feeder) + " | " + in_a_terminal(inner) + " >" + quote(out.string()), out, "");
 }
 
 TEST_F(CliRemote, CtrlCOnATerminalAsksAndYesCancels) {
-  if (!have_script()) GTEST_SKIP() << "util-linux script is not installed";
+  ASSERT_TRUE(have_script()) << "script(1) is missing: deploy/test.sh installs it (bsdutils)";
   const std::string id = submit_long();
   const RunResult r = ctrl_c_in_a_terminal(dir_, id, server_.base_url(), "y");
   EXPECT_EQ(r.exit_code, kJobFailed) << r.out;
@@ -469,7 +475,7 @@ TEST_F(CliRemote, CtrlCOnATerminalAsksAndYesCancels) {
 }
 
 TEST_F(CliRemote, CtrlCOnATerminalAsksAndNoDetaches) {
-  if (!have_script()) GTEST_SKIP() << "util-linux script is not installed";
+  ASSERT_TRUE(have_script()) << "script(1) is missing: deploy/test.sh installs it (bsdutils)";
   const std::string id = submit_long();
   const RunResult r = ctrl_c_in_a_terminal(dir_, id, server_.base_url(), "n");
   EXPECT_EQ(r.exit_code, kDetached) << r.out;
