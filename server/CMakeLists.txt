@@ -29,6 +29,7 @@ add_library(ehatune_server
   src/sqlite.cpp
   src/sqlite_job_store.cpp
   src/sqlite_schema.cpp
+  src/store_health.cpp
   src/sync_runner.cpp
   src/timestamp.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp

@@ -78,6 +78,8 @@ ehatune_add_test(test_sqlite_job_store test_sqlite_job_store.cpp
 target_include_directories(test_sqlite_job_store PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 # Resuming at exact points (a store dropped after k iterations), graceful shutdown, purge.
 ehatune_add_test(test_job_resume test_job_resume.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+# A store that refuses writes while the service runs: health, parked jobs, recovery.
+ehatune_add_test(test_store_outage test_store_outage.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 # Bearer tokens on every /v1 route of the route table.
 ehatune_add_test(test_auth test_auth.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 target_include_directories(test_auth PRIVATE ${PROJECT_SOURCE_DIR}/server/src)

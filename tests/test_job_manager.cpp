@@ -11,9 +11,9 @@
 #include <mutex>
 #include <thread>
 
+#include "ehatune/server/forwarding_job_store.hpp"
 #include "ehatune/spec/job_spec_json.hpp"
 #include "ehatune/spec/result_json.hpp"
-#include "forwarding_job_store.hpp"
 
 namespace ehatune::server {
 namespace {
@@ -304,7 +304,7 @@ TEST(JobManager, ShutdownCancelsEverythingAndRefusesNewJobs) {
 }
 
 /// Keeps every swarm the manager hands the store: the checkpoint seam.
-class CheckpointingStore final : public test::ForwardingJobStore {
+class CheckpointingStore final : public server::ForwardingJobStore {
  public:
   std::vector<SwarmState> checkpoints;
   std::vector<std::size_t> entry_iterations;

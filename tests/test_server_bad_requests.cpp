@@ -2,7 +2,7 @@
 // NaN, deep nesting, 2 MiB bodies) each get the documented status and the JSON error shape
 // naming the path; the server still answers /healthz afterwards. Sent over raw sockets, as is.
 
-#include "forwarding_job_store.hpp"
+#include "ehatune/server/forwarding_job_store.hpp"
 #include "server_test_support.hpp"
 
 namespace ehatune::test {
@@ -503,7 +503,7 @@ TEST(ServerBadRequests, ABodyOfExactlyTheLimitIsAccepted) {
 }
 
 /// A store whose listing fails: an unexpected exception inside a handler.
-class BrokenListStore final : public ForwardingJobStore {
+class BrokenListStore final : public server::ForwardingJobStore {
  public:
   server::JobPage list(const server::JobQuery&) const override {
     throw std::runtime_error("the disk is on fire");

@@ -302,7 +302,14 @@ void Api::list_jobs(const httplib::Request& req, httplib::Response& res) {
 
 void Api::get_job(const httplib::Request& req, httplib::Response& res) {
   only_params(req, {});
-  send_json(res, 200, job_to_json(existing_job(req), true, now()));
+  const JobSummary job = existing_job(req);
+  json body = job_to_json(job, true, now());
+  if (c_.jobs->waiting_for_store(job.id)) {
+    // Parked by a refused write (see JobManager, Store outages): it goes on once the store writes.
+    const StoreHealth store = c_.jobs->store_health();
+    body["waiting_for_store"] = json{{"kind", store.kind}, {"message", store.error}};
+  }
+  send_json(res, 200, body);
 }
 
 void Api::cancel_job(const httplib::Request& req, httplib::Response& res) {
@@ -465,6 +472,12 @@ void Api::readyz(const httplib::Request& req, httplib::Response& res) {
   only_params(req, {});
   if (c_.stopping() || !c_.jobs->accepting()) {
     throw ApiError(503, "not_ready", "the service is shutting down");
+  }
+  if (const StoreHealth store = c_.jobs->store_health(); !store.writable) {
+    throw ApiError(
+        503, "store_unavailable",
+        "the job store refuses writes (" + store.kind + "): " + store.error +
+            "; reads still work, and the jobs it interrupted go on once it writes again");
   }
   send_json(res, 200, json{{"status", "ready"}});
 }

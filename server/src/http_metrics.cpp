@@ -97,6 +97,14 @@ std::string render_job_metrics(const ManagerStats& stats) {
          "RK4 plant steps simulated by jobs and synchronous requests (a tuning candidate counts "
          "its full T/h).");
   out << "ehatune_plant_steps_total " << stats.plant_steps_total << '\n';
+  header(out, "ehatune_store_writable", "gauge", "1 while the job store takes writes.");
+  out << "ehatune_store_writable " << (stats.store.writable ? 1 : 0) << '\n';
+  header(out, "ehatune_store_refused_writes_total", "counter",
+         "Writes the job store refused (full, read-only, ...).");
+  out << "ehatune_store_refused_writes_total " << stats.store.failed_writes << '\n';
+  header(out, "ehatune_jobs_waiting_for_store", "gauge",
+         "Running jobs parked by a refused write until the store takes writes again.");
+  out << "ehatune_jobs_waiting_for_store " << stats.waiting_for_store << '\n';
   return out.str();
 }
 

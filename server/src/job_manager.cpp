@@ -51,7 +51,7 @@ JobBest best_of(const SimulationOutcome& o) {
 
 struct JobManager::Impl {
   ManagerOptions options;
-  std::unique_ptr<JobStore> store;
+  std::unique_ptr<HealthTrackingStore> store;
   std::unique_ptr<tbb::global_control> pool_limit;
 
   // Queue, running set, acceptance; also serialises submissions (idempotency checks). Lock order:
@@ -59,6 +59,9 @@ struct JobManager::Impl {
   mutable std::mutex mutex;
   std::condition_variable work_ready;
   std::deque<QueuedJob> queue;
+  std::deque<QueuedJob> parked;  ///< interrupted by a refused write (see Store outages)
+  std::condition_variable store_retry_wake;
+  std::thread store_watcher;
   std::map<std::string, CancelToken> running;
   std::set<std::string> user_cancelled;  ///< running jobs a user (not a shutdown) cancelled
   bool accepting = true;
@@ -108,24 +111,75 @@ struct JobManager::Impl {
         const std::lock_guard lock(mutex);
         const bool suspend = suspending && outcome.status == JobStatus::cancelled &&
                              !user_cancelled.contains(job.id);
+        // A durable store that refused a write during the job, or its end, keeps the job as
+        // it last recorded it (running, resumable from its checkpoint): parked until the store
+        // writes again.
+        bool park_it = store_failed;
         try {
-          if (store_failed) {
-            // The durable store could not record an iteration (full, read-only, ...): the job
-            // stays as it last recorded it, and the next start resumes it from its checkpoint.
-          } else if (suspend) {
+          if (!store_failed && suspend) {
             store->suspend(job.id, swarm);  // stays running; the next start resumes it
-          } else {
+          } else if (!store_failed) {
             store->finish(job.id, outcome);
           }
+        } catch (const StoreError&) {
+          park_it = store->durable();
         } catch (...) {
-          // A store that cannot record the end leaves the job as it last recorded it (a durable
-          // one resumes it at the next start); the runner carries on with the next job.
+          // Not the store's refusal (a bug): the job stays as it last recorded it, and the
+          // runner carries on with the next job.
         }
+        if (park_it) park(job);
         running.erase(job.id);
-        user_cancelled.erase(job.id);
+        if (!park_it) user_cancelled.erase(job.id);
       }
       bump();
     }
+  }
+
+  /// Keeps a job a refused write stopped; the store watcher takes it up again. Under `mutex`.
+  void park(const QueuedJob& job) {
+    QueuedJob p{job.id, job.spec, job.normalised, {}, {}, user_cancelled.contains(job.id)};
+    parked.push_back(std::move(p));
+  }
+
+  /// Tries the store again while jobs are parked or the last write was refused, with a delay
+  /// that doubles every time; takes the parked jobs up once the store writes.
+  void store_watcher_loop() {
+    std::chrono::milliseconds delay = options.store_retry;
+    std::unique_lock lock(mutex);
+    for (;;) {
+      store_retry_wake.wait_for(lock, delay, [&] { return !accepting; });
+      if (!accepting) return;
+      if (parked.empty() && store->health().writable) {
+        delay = options.store_retry;
+        continue;
+      }
+      try {
+        unpark();
+      } catch (const std::exception&) {
+        // Still refused (StoreError), or a job that cannot be rewound: tried again later.
+      }
+      // Grows until a look finds nothing to do, so a store that takes the probe but refuses the
+      // jobs' own writes costs one iteration per ever longer delay, not a busy loop.
+      delay = std::min(delay * 2, options.store_retry_max);
+    }
+  }
+
+  /// Probes the store, then rewinds each parked job to its last checkpoint and queues it ahead of
+  /// the waiting jobs, in the order they were parked. Throws StoreError when the store still
+  /// refuses (the jobs not yet taken up stay parked). Under `mutex`.
+  void unpark() {
+    store->probe_write();
+    std::size_t placed = 0;
+    while (!parked.empty()) {
+      QueuedJob& job = parked.front();
+      ResumePoint point = store->rewind(job.id);
+      job.resume = std::move(point.swarm);
+      job.history = std::move(point.history);
+      queue.insert(queue.begin() + static_cast<std::ptrdiff_t>(placed++), std::move(job));
+      parked.pop_front();
+      work_ready.notify_one();
+    }
+    bump();
   }
 
   /// Runs one job to its outcome (and its final swarm); never throws.
@@ -267,8 +321,13 @@ JobManager::JobManager(ManagerOptions options, std::unique_ptr<JobStore> store)
     throw std::invalid_argument("max_running_jobs must be at least 1");
   }
   if (!store) throw std::invalid_argument("the job manager needs a store");
+  if (options.store_retry.count() <= 0 || options.store_retry_max < options.store_retry) {
+    throw std::invalid_argument("store_retry must be positive and at most store_retry_max (got " +
+                                std::to_string(options.store_retry.count()) + " ms and " +
+                                std::to_string(options.store_retry_max.count()) + " ms)");
+  }
   impl_->options = std::move(options);
-  impl_->store = std::move(store);
+  impl_->store = std::make_unique<HealthTrackingStore>(std::move(store));
   if (impl_->options.threads > 0) {
     impl_->pool_limit = std::make_unique<tbb::global_control>(
         tbb::global_control::max_allowed_parallelism, impl_->options.threads);
@@ -277,6 +336,7 @@ JobManager::JobManager(ManagerOptions options, std::unique_ptr<JobStore> store)
   for (std::size_t k = 0; k < impl_->options.max_running_jobs; ++k) {
     impl_->runners.emplace_back([this] { impl_->runner_loop(); });
   }
+  impl_->store_watcher = std::thread([this] { impl_->store_watcher_loop(); });
 }
 
 JobManager::~JobManager() {
@@ -351,6 +411,17 @@ CancelResult JobManager::cancel(const std::string& id) {
       impl_->store->finish(id, out);  // first: a store that cannot write leaves the job queued
       queue.erase(queued);
       result = CancelResult::cancelled;
+    } else if (const auto p = std::find_if(impl_->parked.begin(), impl_->parked.end(),
+                                           [&](const QueuedJob& q) { return q.id == id; });
+               p != impl_->parked.end()) {
+      JobOutcome out;
+      out.status = JobStatus::cancelled;
+      out.stop_reason = std::string(to_string(StopReason::cancelled));
+      out.finished_at = now();
+      impl_->store->finish(id, out);  // throws StoreError while the store still refuses
+      impl_->parked.erase(p);
+      impl_->user_cancelled.erase(id);
+      result = CancelResult::cancelled;
     } else if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
       impl_->store->mark_cancel_requested(id);
       impl_->user_cancelled.insert(id);
@@ -398,11 +469,23 @@ ManagerStats JobManager::stats() const {
     s.queue_depth = impl_->queue.size();
     s.running = impl_->running.size();
     s.accepting = impl_->accepting;
+    s.waiting_for_store = impl_->parked.size();
   }
+  s.store = impl_->store->health();
   s.jobs = impl_->store->counts();
   s.evaluations_total = impl_->evaluations_total.load();
   s.plant_steps_total = impl_->plant_steps_total.load();
   return s;
+}
+
+StoreHealth JobManager::store_health() const {
+  return impl_->store->health();
+}
+
+bool JobManager::waiting_for_store(const std::string& id) const {
+  const std::lock_guard lock(impl_->mutex);
+  return std::any_of(impl_->parked.begin(), impl_->parked.end(),
+                     [&](const QueuedJob& q) { return q.id == id; });
 }
 
 bool JobManager::accepting() const {
@@ -429,6 +512,7 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
         token.cancel();
         if (!impl_->user_cancelled.contains(id)) ++report.suspended_running;
       }
+      report.kept_parked = impl_->parked.size();  // running in the store: resumed at the next start
     } else {
       for (const QueuedJob& q : impl_->queue) {
         JobOutcome out;
@@ -447,6 +531,7 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
     }
   }
   impl_->work_ready.notify_all();
+  impl_->store_retry_wake.notify_all();
   impl_->bump();
   return report;
 }
@@ -457,6 +542,7 @@ void JobManager::join() {
   for (std::thread& t : impl_->runners) {
     if (t.joinable()) t.join();
   }
+  if (impl_->store_watcher.joinable()) impl_->store_watcher.join();
 }
 
 }  // namespace ehatune::server

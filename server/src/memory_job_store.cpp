@@ -170,6 +170,8 @@ class MemoryJobStore final : public JobStore {
     return true;
   }
 
+  void probe_write() override {}  // memory always takes writes
+
   std::size_t purge_finished_before(TimePoint cutoff) override {
     const std::lock_guard lock(mutex_);
     std::size_t n = 0;

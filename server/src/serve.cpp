@@ -90,8 +90,8 @@ int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
   out << "ehatune serve: stopped; cancelled " << report.cancelled_running << " running and "
       << report.cancelled_queued << " queued job(s)";
   if (durable) {
-    out << "; kept " << report.suspended_running << " running and " << report.kept_queued
-        << " queued job(s), which continue at the next start";
+    out << "; kept " << report.suspended_running + report.kept_parked << " running and "
+        << report.kept_queued << " queued job(s), which continue at the next start";
   }
   out << std::endl;
   return 0;

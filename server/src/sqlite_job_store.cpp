@@ -476,6 +476,16 @@ class SqliteJobStore final : public JobStore {
     }
   }
 
+  void probe_write() override {
+    const std::lock_guard lock(write_mutex_);
+    Database& db = *writer_;
+    // Rewrites the header's application id with its own value: a committed transaction (a WAL
+    // frame and its fsync) that changes nothing.
+    Transaction tx(db);
+    db.exec("PRAGMA application_id = " + std::to_string(detail::kApplicationId));
+    tx.commit();
+  }
+
   // --- reads (HTTP handlers, through the manager) ----------------------------------------------
 
   std::optional<JobSummary> find(std::string_view id) const override {

@@ -23,6 +23,13 @@
 /// bit-identical to an uninterrupted run), then queued ones in their order. Its shutdown does not
 /// cancel anything: queued jobs stay queued, running ones stop between iterations and stay
 /// running with a checkpoint of their last iteration, and the next start continues them.
+///
+/// Store outages. When a durable store refuses a write in the middle of a job (disk full,
+/// read-only, ...), the job stops there and is parked: it stays `running` in the store as it last
+/// recorded it, and the manager retries the store with a growing delay (store_retry up to
+/// store_retry_max). Once a probe write goes through, the parked jobs are taken up again from their
+/// last checkpoints, ahead of the queue, so they finish as if nothing had happened; a restart
+/// meanwhile resumes them the same way. A parked job can be cancelled once the store writes.
 
 #include <chrono>
 #include <cstddef>
@@ -37,6 +44,7 @@
 
 #include "ehatune/core/job.hpp"
 #include "ehatune/server/job_store.hpp"
+#include "ehatune/server/store_health.hpp"
 
 namespace ehatune::server {
 
@@ -48,6 +56,10 @@ struct ManagerOptions {
   std::size_t max_running_jobs = 2;  ///< K: jobs running at once
   std::size_t queue_limit = 64;      ///< Q: jobs waiting beyond the K running ones
   TuningRunner runner;               ///< empty: ehatune::run_tuning
+  /// After a refused write: the first delay before the store is tried again; it doubles with
+  /// every try up to store_retry_max, and starts again once a look finds the store writing.
+  std::chrono::milliseconds store_retry{1000};
+  std::chrono::milliseconds store_retry_max{60000};
 };
 
 /// Why a submission was refused.
@@ -88,6 +100,8 @@ struct ManagerStats {
   std::uint64_t evaluations_total = 0;  ///< candidate simulations run by all jobs
   std::uint64_t plant_steps_total = 0;  ///< RK4 steps of those (each candidate at its T/h budget)
   bool accepting = true;
+  std::size_t waiting_for_store = 0;  ///< jobs parked by a refused write
+  StoreHealth store;
 };
 
 class JobManager {
@@ -134,6 +148,9 @@ class JobManager {
   std::uint64_t wait_for_change(std::uint64_t seen, std::chrono::milliseconds timeout) const;
 
   [[nodiscard]] ManagerStats stats() const;
+  [[nodiscard]] StoreHealth store_health() const;
+  /// True for a job a refused write parked (see Store outages); it is `running` in the store.
+  [[nodiscard]] bool waiting_for_store(const std::string& id) const;
   [[nodiscard]] bool accepting() const;
   [[nodiscard]] const ManagerOptions& options() const;
 
@@ -143,6 +160,7 @@ class JobManager {
     std::size_t cancelled_running = 0;
     std::size_t kept_queued = 0;        ///< durable store: left queued for the next start
     std::size_t suspended_running = 0;  ///< durable store: stopped, resumed at the next start
+    std::size_t kept_parked = 0;        ///< waiting for the store: resumed at the next start
   };
   /// Stops accepting jobs, and with an in-memory store cancels the queued ones and asks the
   /// running ones to stop; with a durable store it keeps the queued ones and stops the running

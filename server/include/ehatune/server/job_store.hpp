@@ -97,6 +97,9 @@ class JobStore {
   virtual bool purge(std::string_view id) = 0;
   /// Deletes the finished jobs that finished before `cutoff`; returns how many.
   virtual std::size_t purge_finished_before(TimePoint cutoff) = 0;
+  /// Makes one small committed write that changes nothing, to learn whether the store can write
+  /// again after a failure; throws StoreError when it still cannot.
+  virtual void probe_write() = 0;
 };
 
 /// A store in memory, guarded by one mutex. Jobs are lost when the process ends.
