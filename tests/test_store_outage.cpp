@@ -274,5 +274,19 @@ TEST(StoreOutage, OverHttpReadyzMetricsAndTheJobTellOfItAndNewJobsGet503) {
   EXPECT_NE(after.find("\nehatune_jobs_waiting_for_store 0\n"), std::string::npos);
 }
 
+TEST(StoreOutage, RetryDelaysThatCannotWorkAreRefusedWithTheirValues) {
+  server::ManagerOptions o = quick_retries();
+  o.store_retry = 0ms;
+  EXPECT_THROW(JobManager(o, server::make_memory_job_store()), std::invalid_argument);
+  o.store_retry = 50ms;
+  o.store_retry_max = 20ms;
+  try {
+    JobManager m(o, server::make_memory_job_store());
+    ADD_FAILURE() << "a maximum below the first delay was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("50 ms and 20 ms"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace ehatune::test
