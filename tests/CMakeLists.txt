@@ -139,3 +139,8 @@ add_test(NAME installed_client_example
                  ${PROJECT_SOURCE_DIR} ${CMAKE_COMMAND} ${CMAKE_CXX_COMPILER})
 set_tests_properties(installed_client_example PROPERTIES TIMEOUT 600 RESOURCE_LOCK cmake_install)
 # --- end client ----------------------------------------------------------------------------------
+
+# The long tests start first (ctest runs the highest COST first), so that they overlap the many
+# short ones instead of running alone at the end.
+set_tests_properties(test_store_load test_server_paper_job test_cli_remote_paper
+                     test_paper_experiment test_crash_resume PROPERTIES COST 100)

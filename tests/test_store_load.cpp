@@ -3,8 +3,8 @@
 // threads. All must end `succeeded` with the result `ehatune tune` gives for the same spec, and
 // the database must hold all of them, unchanged, after a restart.
 //
-// The issue asks for a minute; CI uses a 20 s window (10 jobs a second, three times the rate of
-// a minute, so a harder test of the same thing). EHATUNE_LOAD_WINDOW_SECONDS overrides it.
+// The window is a minute, as the issue asks (the test mostly waits, so it overlaps the rest of
+// the suite); EHATUNE_LOAD_WINDOW_SECONDS overrides it (e.g. 20 for three times the rate).
 
 #include <gtest/gtest.h>
 
@@ -33,7 +33,7 @@ json load_spec(int i) {
 
 double window_seconds() {
   if (const char* w = std::getenv("EHATUNE_LOAD_WINDOW_SECONDS")) return std::atof(w);
-  return 20.0;
+  return 60.0;
 }
 
 /// Every job of the server, newest first, following `next`.
