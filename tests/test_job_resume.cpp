@@ -109,6 +109,35 @@ INSTANTIATE_TEST_SUITE_P(
              (point.param.checkpoint_seconds > 0 ? "_by_time" : "");
     });
 
+TEST(ResumeAfterCrash, TheTimeBudgetCountsTheRunningTimeBeforeTheCrash) {
+  JobSpec spec = small_job_spec(4, 12, 0.05, 7);
+  spec.tuner.pso.max_seconds = 50.0;
+  std::vector<RecordedIteration> run = recorded_run(spec);
+  // The process that crashed had run for 30 s by iteration 3 and 60 s by iteration 6.
+  for (std::size_t i = 0; i < run.size(); ++i)
+    run[i].update.elapsed_seconds = 10.0 * static_cast<double>(i + 1);
+  TempDir dir;
+  const auto options = sqlite_options(dir.file("jobs.db"));
+  const std::string spent = crash_after(options, spec, run, 6);
+  spec.name = "time left";
+  const std::string left = crash_after(options, spec, run, 3);
+
+  JobManager m(manager_options(), server::open_sqlite_job_store(options));
+  // 60 s of a 50 s budget: it stops where it was, its best gains simulated once more.
+  const server::JobSummary a = wait_finished(m, spent);
+  EXPECT_EQ(a.status, JobStatus::succeeded);
+  EXPECT_EQ(a.stop_reason, "time_budget");
+  EXPECT_EQ(a.progress.iteration, 6u);
+  EXPECT_EQ(m.history(spent, 0)->size(), 6u);
+  EXPECT_GE(m.result(spent)->at("elapsed_seconds").get<double>(), 60.0);
+  // 30 s of it: it goes on (these iterations take far less than the 20 s left) to the end.
+  const server::JobSummary b = wait_finished(m, left);
+  EXPECT_EQ(b.status, JobStatus::succeeded);
+  EXPECT_EQ(b.stop_reason, "iterations");
+  EXPECT_EQ(b.progress.iteration, 12u);
+  EXPECT_GE(m.result(left)->at("elapsed_seconds").get<double>(), 30.0);
+}
+
 TEST(ResumeAfterCrashEdgeCases, AJobStalledAtItsCheckpointStaysStalled) {
   JobSpec spec = small_job_spec(4, 30, 0.05, 3);
   spec.tuner.pso.stall_iterations = 2;

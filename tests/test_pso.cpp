@@ -466,6 +466,41 @@ TEST(Pso, RejectsIncompatibleStateAndMisuse) {
   EXPECT_EQ(done.stop, StopReason::iterations);
 }
 
+TEST(Pso, TheTimeBudgetCountsTheSecondsARestoredSwarmRanBefore) {
+  PsoSettings s = settings(5, 6, 3);
+  s.max_seconds = 1e6;  // never reached by this run alone
+  const ParticleSwarm pso(s, cube(2, 1.0));
+  const PsoResult whole = pso.run(Sphere(2), BatchEvaluator(1), PsoRunControl{});
+  EXPECT_EQ(whole.stop, StopReason::iterations);
+  EXPECT_EQ(whole.history.size(), 6u);
+
+  // Restored after 3 iterations by a process that had already used the whole budget: it stops
+  // before the next iteration, with the state as it was restored.
+  SwarmState state = pso.initial_state();
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(pso.iterate(Sphere(2), BatchEvaluator(1), state));
+  PsoRunControl spent;
+  spent.resume = state;
+  spent.elapsed_before = 1e6;
+  const PsoResult stopped = pso.run(Sphere(2), BatchEvaluator(1), spent);
+  EXPECT_EQ(stopped.stop, StopReason::time_budget);
+  EXPECT_TRUE(stopped.history.empty());
+  EXPECT_EQ(stopped.state.iteration, 3u);
+  EXPECT_GE(stopped.elapsed_seconds, 1e6);
+  // With budget left it goes on, and reports the seconds of both runs.
+  PsoRunControl left = spent;
+  left.elapsed_before = 2.5;
+  const PsoResult rest = pso.run(Sphere(2), BatchEvaluator(1), left);
+  EXPECT_EQ(rest.stop, StopReason::iterations);
+  EXPECT_EQ(rest.history.size(), 3u);
+  EXPECT_GE(rest.elapsed_seconds, 2.5);
+  // Seconds that cannot be are a programming error, named with their value.
+  left.elapsed_before = -1.0;
+  expect_names(error_of([&] { (void)pso.run(Sphere(2), BatchEvaluator(1), left); }),
+               "elapsed_before");
+  left.elapsed_before = std::numeric_limits<double>::infinity();
+  EXPECT_THROW((void)pso.run(Sphere(2), BatchEvaluator(1), left), std::invalid_argument);
+}
+
 TEST(Pso, StopReasonNames) {
   EXPECT_EQ(ehatune::to_string(StopReason::iterations), "iterations");
   EXPECT_EQ(ehatune::to_string(StopReason::stalled), "stalled");

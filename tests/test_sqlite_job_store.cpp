@@ -339,6 +339,30 @@ TEST(SqliteJobStore, CheckpointsByTimeAndSuspendKeepsTheLastIteration) {
   EXPECT_EQ(store->rewind(id).swarm->iteration, 3u);
 }
 
+TEST(SqliteJobStore, TheRunningTimeTravelsWithTheCheckpoint) {
+  TempDir dir;
+  const JobSpec spec = small_job_spec(4, 10);
+  auto run = recorded_run(spec);
+  for (std::size_t i = 0; i < run.size(); ++i)
+    run[i].update.elapsed_seconds = 1.5 * static_cast<double>(i + 1);
+  auto options = sqlite_options(dir.file("jobs.db"));
+  options.checkpoint_every = 3;
+  auto store = server::open_sqlite_job_store(options);
+  const std::string id = store->insert(new_job(spec)).id;
+  store->mark_running(id, std::chrono::system_clock::now());
+  for (std::size_t i = 0; i < 8; ++i) store->record_iteration(id, run[i].update, run[i].swarm);
+  // Checkpoint after iteration 6: the time up to there, not up to iteration 8.
+  EXPECT_EQ(store->rewind(id).elapsed_seconds, 9.0);
+  store->mark_running(id, std::chrono::system_clock::now());
+  for (std::size_t i = 6; i < 8; ++i) store->record_iteration(id, run[i].update, run[i].swarm);
+  store->suspend(id, run[7].swarm);  // a graceful stop keeps the time of its last iteration
+  EXPECT_EQ(store->rewind(id).elapsed_seconds, 12.0);
+  // A job without a checkpoint starts afresh, at zero.
+  const std::string fresh = store->insert(new_job(spec)).id;
+  store->mark_running(fresh, std::chrono::system_clock::now());
+  EXPECT_EQ(store->rewind(fresh).elapsed_seconds, 0.0);
+}
+
 TEST(SqliteJobStore, FinishDropsTheCheckpoint) {
   const JobSpec spec = small_job_spec();
   const auto run = recorded_run(spec);
@@ -368,6 +392,18 @@ std::string sql_value(const std::string& path, const std::string& sql) {
     out = reinterpret_cast<const char*>(sqlite3_column_text(s, 0));
   }
   sqlite3_finalize(s);
+  sqlite3_close(db);
+  return out;
+}
+
+/// Runs every statement of `sql` on a database file directly; returns SQLite's error, if any.
+std::string sql_exec(const std::string& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr);
+  char* error = nullptr;
+  sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &error);
+  std::string out = error ? error : "";
+  sqlite3_free(error);
   sqlite3_close(db);
   return out;
 }
@@ -455,6 +491,39 @@ TEST(SqliteJobStore, MigrationsRunInOrderEachAllOrNothing) {
   EXPECT_EQ(open_error(sqlite_options(path), &message), StoreError::Kind::incompatible);
   EXPECT_NE(message.find("newer ehatune"), std::string::npos) << message;
   EXPECT_EQ(read_bytes(path), bytes);
+}
+
+TEST(SqliteJobStore, AnUpgradeFromSchemaOneKeepsAJobInFlightResumable) {
+  TempDir dir;
+  const std::string path = dir.file("jobs.db");
+  const JobSpec spec = small_job_spec(4, 10);
+  const auto run = recorded_run(spec);
+  {
+    auto store = server::open_sqlite_job_store(sqlite_options(path));
+    const std::string id = store->insert(new_job(spec)).id;
+    store->mark_running(id, std::chrono::system_clock::now());
+    for (std::size_t i = 0; i < 3; ++i) store->record_iteration(id, run[i].update, run[i].swarm);
+  }
+  // What an ehatune of schema 1 left behind: the same job, without the columns of migration 2.
+  ASSERT_EQ(sql_exec(path,
+                     "ALTER TABLE jobs DROP COLUMN run_seconds; "
+                     "ALTER TABLE checkpoints DROP COLUMN run_seconds; "
+                     "DELETE FROM schema_migrations WHERE version = 2;"),
+            "");
+  ASSERT_EQ(sql_value(path, "SELECT max(version) FROM schema_migrations"), "1");
+  ASSERT_EQ(sql_value(path,
+                      "SELECT count(*) FROM pragma_table_info('jobs') "
+                      "WHERE name = 'run_seconds'"),
+            "0");
+
+  auto store = server::open_sqlite_job_store(sqlite_options(path));
+  EXPECT_EQ(sql_value(path, "SELECT max(version) FROM schema_migrations"), "2");
+  ASSERT_EQ(store->unfinished().size(), 1u);
+  const server::ResumePoint p = store->rewind("job-1");
+  ASSERT_TRUE(p.swarm);
+  EXPECT_EQ(spec::to_json(*p.swarm), spec::to_json(run[2].swarm));  // exact
+  EXPECT_EQ(p.history.size(), 3u);
+  EXPECT_EQ(p.elapsed_seconds, 0.0);  // not known before schema 2
 }
 
 TEST(SqliteJobStore, RefusesAnotherApplicationsDatabaseUntouched) {

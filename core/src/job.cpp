@@ -133,6 +133,7 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     run.observer = control.on_iteration;
     run.cancel = control.cancel;
     run.resume = control.resume;
+    run.elapsed_before = control.elapsed_before;
     PsoResult pso = swarm.run(problem, evaluator, run);
     out.stop = pso.stop;
     out.history = std::move(pso.history);
@@ -144,7 +145,8 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     // The final run is not cancellable: a cancelled job still reports its best gains' response.
     out.best = simulate_params(spec, plant, params, std::nullopt);
   }
-  out.elapsed_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  out.elapsed_seconds =
+      control.elapsed_before + std::chrono::duration<double>(Clock::now() - start).count();
   return out;
 }
 

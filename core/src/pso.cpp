@@ -233,8 +233,12 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
 PsoResult ParticleSwarm::run(const Problem& problem, const BatchEvaluator& evaluator,
                              const PsoRunControl& control) const {
   using Clock = std::chrono::steady_clock;
+  require(std::isfinite(control.elapsed_before) && control.elapsed_before >= 0.0, "elapsed_before",
+          control.elapsed_before, "a finite number of seconds >= 0");
   const auto start = Clock::now();
-  const auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  const auto elapsed = [&] {
+    return control.elapsed_before + std::chrono::duration<double>(Clock::now() - start).count();
+  };
 
   PsoResult result;
   if (control.resume) {

@@ -25,6 +25,7 @@ struct QueuedJob {
   std::optional<SwarmState> resume;     ///< its last checkpoint
   std::vector<nlohmann::json> history;  ///< the stored entries up to the checkpoint
   bool cancel_on_start = false;         ///< its cancellation was asked before the restart
+  double elapsed_before = 0.0;          ///< its running time up to the checkpoint
 };
 
 /// The stall rule of a swarm state met at a checkpoint: the uninterrupted run stopped there.
@@ -175,6 +176,7 @@ struct JobManager::Impl {
       ResumePoint point = store->rewind(job.id);
       job.resume = std::move(point.swarm);
       job.history = std::move(point.history);
+      job.elapsed_before = point.elapsed_seconds;
       queue.insert(queue.begin() + static_cast<std::ptrdiff_t>(placed++), std::move(job));
       parked.pop_front();
       work_ready.notify_one();
@@ -199,6 +201,8 @@ struct JobManager::Impl {
       control.threads = options.threads;
       control.cancel = token;
       control.resume = job.resume;
+      control.elapsed_before = job.elapsed_before;
+      const auto run_start = std::chrono::steady_clock::now();
       if (job.cancel_on_start) token.cancel();
       // Stopped by the stall rule right at its checkpoint: run_tuning would go on iterating, so
       // it gets a raised token (only the final run of the best gains happens) and the stop
@@ -214,6 +218,9 @@ struct JobManager::Impl {
         u.progress = JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
         u.best = JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
                          spec::gains_to_json(mapping.apply(base, r.gbest_position))};
+        u.elapsed_seconds =
+            job.elapsed_before +
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
         store->record_iteration(job.id, u, swarm);
         count(r.evaluations - counted,
               static_cast<double>(r.evaluations - counted) * steps_per_simulation);
@@ -301,7 +308,8 @@ struct JobManager::Impl {
                   j.spec,
                   std::move(point.swarm),
                   std::move(point.history),
-                  j.cancel_requested};
+                  j.cancel_requested,
+                  point.elapsed_seconds};
       if (q.resume) {
         ++recovery.resumed;
       } else if (j.status == JobStatus::running) {

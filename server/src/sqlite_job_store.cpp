@@ -294,15 +294,15 @@ class SqliteJobStore final : public JobStore {
     {
       Query q = db.query(
           "UPDATE jobs SET iteration = ?, iterations = ?, evaluations = ?, best_cost = ?, "
-          "best_status = ?, best_gains = ? WHERE sequence = ?");
+          "best_status = ?, best_gains = ?, run_seconds = ? WHERE sequence = ?");
       q->bind(1, to_int(update.progress.iteration))
           .bind(2, to_int(update.progress.iterations))
           .bind(3, to_int(update.progress.evaluations));
       bind_best(*q, 4, update.best);
-      q->bind(7, seq).run();
+      q->bind(7, update.elapsed_seconds).bind(8, seq).run();
     }
     require_changed(db, id);
-    if (due) write_checkpoint(db, seq, swarm, update.best);
+    if (due) write_checkpoint(db, seq, swarm, update.best, update.elapsed_seconds);
     tx.commit();
     if (due) cadence->second = Cadence{swarm.iteration, t};
   }
@@ -365,7 +365,7 @@ class SqliteJobStore final : public JobStore {
     std::optional<JobBest> best;
     {
       Query q = db.query(
-          "SELECT iteration, evaluations, swarm, best_cost, best_status, best_gains "
+          "SELECT iteration, evaluations, swarm, best_cost, best_status, best_gains, run_seconds "
           "FROM checkpoints WHERE job = ?");
       q->bind(1, seq);
       if (q->step()) {
@@ -373,6 +373,7 @@ class SqliteJobStore final : public JobStore {
           SwarmState s = spec::swarm_state_from_json(json::parse(q->text(2)));
           if (s.iteration == to_size(q->integer(0))) {
             evaluations = to_size(q->integer(1));
+            point.elapsed_seconds = q->real(6);
             if (!q->is_null(5)) {
               best = JobBest{q->is_null(3) ? std::nan("") : q->real(3), q->text(4),
                              json::parse(q->text(5))};
@@ -407,10 +408,10 @@ class SqliteJobStore final : public JobStore {
     {
       Query q = db.query(
           "UPDATE jobs SET status = 'queued', iteration = ?, evaluations = ?, best_cost = ?, "
-          "best_status = ?, best_gains = ? WHERE sequence = ?");
+          "best_status = ?, best_gains = ?, run_seconds = ? WHERE sequence = ?");
       q->bind(1, to_int(from)).bind(2, to_int(evaluations));
       bind_best(*q, 3, best);
-      q->bind(6, seq).run();
+      q->bind(6, point.elapsed_seconds).bind(7, seq).run();
     }
     require_changed(db, id);
     tx.commit();
@@ -425,12 +426,15 @@ class SqliteJobStore final : public JobStore {
     Transaction tx(db);
     std::optional<JobBest> best;
     std::size_t recorded = 0;
+    double run_seconds = 0.0;
     {
       Query q = db.query(
-          "SELECT iteration, best_cost, best_status, best_gains FROM jobs WHERE sequence = ?");
+          "SELECT iteration, best_cost, best_status, best_gains, run_seconds FROM jobs "
+          "WHERE sequence = ?");
       q->bind(1, seq);
       if (!q->step()) throw std::logic_error("job store: no job " + std::string(id));
       recorded = to_size(q->integer(0));
+      run_seconds = q->real(4);
       if (!q->is_null(3)) {
         best =
             JobBest{q->is_null(1) ? std::nan("") : q->real(1), q->text(2), json::parse(q->text(3))};
@@ -438,7 +442,7 @@ class SqliteJobStore final : public JobStore {
     }
     // The swarm is the state after the last recorded iteration; anything else is not kept.
     if (recorded != swarm->iteration) return;
-    write_checkpoint(db, seq, *swarm, best);
+    write_checkpoint(db, seq, *swarm, best, run_seconds);
     tx.commit();
     cadence_.erase(seq);
   }
@@ -614,16 +618,16 @@ class SqliteJobStore final : public JobStore {
   }
 
   void write_checkpoint(Database& db, std::int64_t seq, const SwarmState& swarm,
-                        const std::optional<JobBest>& best) {
+                        const std::optional<JobBest>& best, double run_seconds) {
     Query q = db.query(
         "INSERT OR REPLACE INTO checkpoints (job, iteration, evaluations, swarm, best_cost, "
-        "best_status, best_gains, written_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?)");
+        "best_status, best_gains, written_at, run_seconds) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
     q->bind(1, seq)
         .bind(2, to_int(swarm.iteration))
         .bind(3, to_int(swarm.evaluations))
         .bind(4, std::string_view(dump(spec::to_json(swarm))));
     bind_best(*q, 5, best);
-    q->bind(8, to_ns(std::chrono::system_clock::now())).run();
+    q->bind(8, to_ns(std::chrono::system_clock::now())).bind(9, run_seconds).run();
   }
 
   static void require_changed(const Database& db, std::string_view id) {

@@ -64,8 +64,16 @@ CREATE TABLE results (
 );
 )sql";
 
+// The running time of a job up to its last recorded iteration and up to its checkpoint, so a
+// resumed job's time budget (tuner.stop.max_seconds) counts the runs before the restart.
+constexpr std::string_view kSchema2 = R"sql(
+ALTER TABLE jobs ADD COLUMN run_seconds REAL NOT NULL DEFAULT 0;
+ALTER TABLE checkpoints ADD COLUMN run_seconds REAL NOT NULL DEFAULT 0;
+)sql";
+
 constexpr std::array kMigrations{
     Migration{1, "jobs, history, checkpoints, results", kSchema1},
+    Migration{2, "running seconds of jobs and checkpoints", kSchema2},
 };
 
 std::int64_t now_ns() {

@@ -109,6 +109,9 @@ struct TuningControl {
   CancelToken cancel;
   std::function<void(const IterationReport&, const SwarmState&)> on_iteration;
   std::optional<SwarmState> resume;  ///< continue from an exported swarm
+  /// Seconds the job ran before `resume` was exported (earlier processes): counted against
+  /// `tuner.stop.max_seconds` and in the outcome's `elapsed_seconds`.
+  double elapsed_before = 0.0;
 };
 
 struct TuningOutcome {
@@ -119,7 +122,7 @@ struct TuningOutcome {
   std::optional<ZieglerNicholsResult> ziegler_nichols;
   SimulationOutcome best;  ///< the final gains simulated again, with metrics and trace
   std::size_t evaluations = 0;
-  double elapsed_seconds = 0.0;
+  double elapsed_seconds = 0.0;  ///< wall time of the tuning, `elapsed_before` included
 };
 
 /// Runs the tuning the spec asks for. PSO results are bit-identical for any thread count and

@@ -95,13 +95,16 @@ struct PsoRunControl {
       observer;  ///< after each iteration
   CancelToken cancel;
   std::optional<SwarmState> resume;  ///< continue from an exported state
+  /// Seconds the resumed swarm already ran before (in earlier processes): they count against
+  /// `max_seconds` and in `elapsed_seconds`. Finite and >= 0.
+  double elapsed_before = 0.0;
 };
 
 struct PsoResult {
   SwarmState state;  ///< final swarm (gbest inside)
   StopReason stop = StopReason::iterations;
   std::vector<IterationReport> history;  ///< the iterations run by this call
-  double elapsed_seconds = 0.0;
+  double elapsed_seconds = 0.0;          ///< this call's wall time plus `elapsed_before`
 };
 
 class ParticleSwarm {

@@ -86,6 +86,7 @@ struct IterationUpdate {
   nlohmann::json entry;  ///< spec::to_json(IterationReport, mapping): one history entry
   JobProgress progress;
   JobBest best;
+  double elapsed_seconds = 0.0;  ///< the job's running time up to here, over all its runs
 };
 
 /// How a job ended.
