@@ -34,6 +34,7 @@ inline void expect_same_report(const IterationReport& a, const IterationReport& 
   }
   EXPECT_EQ(a.failed, b.failed);
   EXPECT_TRUE(same_bits(a.diversity, b.diversity)) << "iteration " << a.iteration;
+  EXPECT_EQ(a.plant_steps, b.plant_steps) << "iteration " << a.iteration;
 }
 
 inline void expect_same_history(const std::vector<IterationReport>& a,

@@ -99,7 +99,8 @@ TEST(JobManager, RunsAJobToSucceededWithTheResultOfTheCore) {
   // Bit-identical to the core's own run with another thread count, same serialiser.
   TuningControl direct;
   direct.threads = 1;
-  json expected = spec::to_json(run_tuning(spec, direct), spec);
+  const TuningOutcome core = run_tuning(spec, direct);
+  json expected = spec::to_json(core, spec);
   expected["spec"] = spec::to_json(spec);
   json got = *m.result(s.job.id);
   expected.erase("elapsed_seconds");
@@ -118,7 +119,12 @@ TEST(JobManager, RunsAJobToSucceededWithTheResultOfTheCore) {
   const ManagerStats stats = m.stats();
   EXPECT_EQ(stats.jobs.of(JobStatus::succeeded), 1u);
   EXPECT_EQ(stats.evaluations_total, 30u);
-  EXPECT_GE(stats.plant_steps_total, 30u * 5000u);
+  // Every RK4 step the job took: its candidates' (a failed one stops early) and its final run's.
+  std::size_t steps = core.best.result.plant_steps;
+  for (const IterationReport& r : core.history) steps += r.plant_steps;
+  EXPECT_EQ(stats.plant_steps_total, steps);
+  EXPECT_LE(stats.plant_steps_total, 31u * 5000u);
+  EXPECT_GT(stats.plant_steps_total, 5000u);
 }
 
 TEST(JobManager, ProgressOnlyGrowsAndWaitersAreWoken) {

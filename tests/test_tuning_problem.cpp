@@ -141,6 +141,9 @@ TEST(TuningProblem, PaperGainsOnTheReferenceRig) {
   EXPECT_EQ(run.status, SimStatus::ok);
   EXPECT_EQ(run.metrics.rmse, smc_zn.cost);
   EXPECT_EQ(run.metrics.samples, 500U);
+  // And it says what it took: T/h = 0.5 s / 1e-5 s RK4 steps.
+  EXPECT_EQ(run.plant_steps, 50000U);
+  EXPECT_EQ(smc_zn.plant_steps, 50000U);
 }
 
 TEST(TuningProblem, UnusableCandidateIsAFailureNotAnException) {
@@ -151,6 +154,7 @@ TEST(TuningProblem, UnusableCandidateIsAFailureNotAnException) {
   EXPECT_EQ(e.status, SimStatus::diverged);
   EXPECT_GE(e.cost, ehatune::kFailurePenalty);
   EXPECT_TRUE(std::isfinite(e.cost));
+  EXPECT_EQ(e.plant_steps, 0U);  // refused before simulating
 }
 
 // ---- a small PSO tuning on the rig: bit-identical history
@@ -170,6 +174,13 @@ TEST(TuningProblem, SmallPsoTuningIsDeterministic) {
   const ehatune::PsoResult two = pso.run(problem, ehatune::BatchEvaluator(2));
   const ehatune::PsoResult eight = pso.run(problem, ehatune::BatchEvaluator(8));
   ASSERT_EQ(one.history.size(), 4U);
+  // Each iteration's RK4 steps: 6 candidates x T/h = 1e4, fewer only for those that failed.
+  for (const ehatune::IterationReport& r : one.history) {
+    EXPECT_LE(r.plant_steps, 6U * 10000U);
+    if (r.failed == 0) {
+      EXPECT_EQ(r.plant_steps, 6U * 10000U);
+    }
+  }
   expect_same_history(one.history, two.history);
   expect_same_history(one.history, eight.history);
   // gbest is at least as good as the seeded ZN particle.

@@ -85,7 +85,7 @@ double metric_value(Metric metric, const Metrics& m, double duration) {
 Evaluation evaluate_cost(const Objective& objective, const SimResult& result, double duration) {
   const auto penalty = [&](SimStatus status) {
     const double reached = std::clamp(result.time_reached / duration, 0.0, 1.0);
-    return Evaluation{kFailurePenalty * (2.0 - reached), status};
+    return Evaluation{kFailurePenalty * (2.0 - reached), status, result.plant_steps};
   };
   if (result.status != SimStatus::ok) return penalty(result.status);
   double cost = 0.0;
@@ -93,7 +93,7 @@ Evaluation evaluate_cost(const Objective& objective, const SimResult& result, do
     cost += weight * metric_value(metric, result.metrics, duration);
   }
   if (!std::isfinite(cost) || cost >= kFailurePenalty) return penalty(SimStatus::diverged);
-  return Evaluation{cost, SimStatus::ok};
+  return Evaluation{cost, SimStatus::ok, result.plant_steps};
 }
 
 }  // namespace ehatune

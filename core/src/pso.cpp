@@ -163,6 +163,7 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
   for (std::size_t p = 0; p < n; ++p) {
     const Evaluation& e = evals[p];
     report.best_cost = std::min(report.best_cost, e.cost);
+    report.plant_steps += e.plant_steps;
     if (e.status == SimStatus::ok) {
       sum += e.cost;
       ++ok;

@@ -94,8 +94,7 @@ std::string render_job_metrics(const ManagerStats& stats) {
   header(out, "ehatune_evaluations_total", "counter", "Candidate simulations run by jobs.");
   out << "ehatune_evaluations_total " << stats.evaluations_total << '\n';
   header(out, "ehatune_plant_steps_total", "counter",
-         "RK4 plant steps simulated by jobs and synchronous requests (a tuning candidate counts "
-         "its full T/h).");
+         "RK4 plant steps simulated by jobs and synchronous requests.");
   out << "ehatune_plant_steps_total " << stats.plant_steps_total << '\n';
   header(out, "ehatune_store_writable", "gauge", "1 while the job store takes writes.");
   out << "ehatune_store_writable " << (stats.store.writable ? 1 : 0) << '\n';

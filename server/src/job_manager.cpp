@@ -88,9 +88,9 @@ struct JobManager::Impl {
     changed.notify_all();
   }
 
-  void count(std::size_t evaluations, double plant_steps) {
+  void count(std::size_t evaluations, std::size_t plant_steps) {
     evaluations_total += evaluations;
-    plant_steps_total += static_cast<std::uint64_t>(plant_steps);
+    plant_steps_total += plant_steps;
   }
 
   void runner_loop() {
@@ -194,7 +194,6 @@ struct JobManager::Impl {
       const JobSpec& spec = job.spec;
       const ParameterMapping mapping(spec.tuner.dimensions);
       const ControllerParams base = controller_params(spec);
-      const double steps_per_simulation = plant_steps_per_simulation(spec);
       std::size_t counted = job.resume ? job.resume->evaluations : 0;
 
       TuningControl control;
@@ -222,8 +221,7 @@ struct JobManager::Impl {
             job.elapsed_before +
             std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
         store->record_iteration(job.id, u, swarm);
-        count(r.evaluations - counted,
-              static_cast<double>(r.evaluations - counted) * steps_per_simulation);
+        count(r.evaluations - counted, r.plant_steps);
         counted = r.evaluations;
         bump();
       };
@@ -234,12 +232,12 @@ struct JobManager::Impl {
       }
       final_swarm = t.swarm;
       if (t.ziegler_nichols) {
-        count(t.ziegler_nichols->simulations, static_cast<double>(t.ziegler_nichols->plant_steps));
+        count(t.ziegler_nichols->simulations, t.ziegler_nichols->plant_steps);
       } else if (t.evaluations > counted) {
-        count(t.evaluations - counted,
-              static_cast<double>(t.evaluations - counted) * steps_per_simulation);
+        // Evaluations no iteration report carried (a substituted runner): steps unknown.
+        count(t.evaluations - counted, 0);
       }
-      count(0, static_cast<double>(t.best.result.plant_steps));  // the final run of the best gains
+      count(0, t.best.result.plant_steps);  // the final run of the best gains
 
       nlohmann::json result = spec::to_json(t, spec);
       if (job.resume) {

@@ -51,6 +51,7 @@ inline constexpr double kFailurePenalty = 1e100;
 struct Evaluation {
   double cost = 0.0;
   SimStatus status = SimStatus::ok;
+  std::size_t plant_steps = 0;  ///< RK4 steps its simulation took (0 for a problem without one)
 };
 
 /// Cost of a run: the objective when ok (a non-finite or penalty-sized value counts as diverged),

@@ -82,8 +82,9 @@ struct IterationReport {
   double best_cost = 0.0;  ///< best of this iteration's evaluations
   /// Mean over this iteration's successful evaluations; nullopt when all failed.
   std::optional<double> mean_cost;
-  std::size_t failed = 0;  ///< evaluations of this iteration whose simulation failed
-  double diversity = 0.0;  ///< mean distance to the centroid, in box-normalised coordinates
+  std::size_t failed = 0;       ///< evaluations of this iteration whose simulation failed
+  double diversity = 0.0;       ///< mean distance to the centroid, in box-normalised coordinates
+  std::size_t plant_steps = 0;  ///< RK4 steps this iteration's evaluations took
 };
 
 enum class StopReason { iterations, stalled, time_budget, cancelled };

@@ -98,7 +98,7 @@ struct ManagerStats {
   std::size_t queue_depth = 0;
   std::size_t running = 0;
   std::uint64_t evaluations_total = 0;  ///< candidate simulations run by all jobs
-  std::uint64_t plant_steps_total = 0;  ///< RK4 steps of those (each candidate at its T/h budget)
+  std::uint64_t plant_steps_total = 0;  ///< RK4 steps of those, and of each job's final run
   bool accepting = true;
   std::size_t waiting_for_store = 0;  ///< jobs parked by a refused write
   StoreHealth store;
