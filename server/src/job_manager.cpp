@@ -28,13 +28,6 @@ struct QueuedJob {
   double elapsed_before = 0.0;          ///< its running time up to the checkpoint
 };
 
-/// The stall rule of a swarm state met at a checkpoint: the uninterrupted run stopped there.
-bool stalled(const JobSpec& spec, const SwarmState& s) {
-  const PsoSettings& p = spec.tuner.pso;
-  return p.stall_iterations > 0 && s.iteration < p.iterations &&
-         s.iteration - s.last_improvement >= p.stall_iterations;
-}
-
 TimePoint now() {
   return std::chrono::system_clock::now();
 }
@@ -203,14 +196,6 @@ struct JobManager::Impl {
       control.elapsed_before = job.elapsed_before;
       const auto run_start = std::chrono::steady_clock::now();
       if (job.cancel_on_start) token.cancel();
-      // Stopped by the stall rule right at its checkpoint: run_tuning would go on iterating, so
-      // it gets a raised token (only the final run of the best gains happens) and the stop
-      // reason is put right below.
-      const bool stalled_at_checkpoint = job.resume && stalled(spec, *job.resume);
-      if (stalled_at_checkpoint) {
-        control.cancel = CancelToken();
-        control.cancel.cancel();
-      }
       control.on_iteration = [&](const IterationReport& r, const SwarmState& swarm) {
         IterationUpdate u;
         u.entry = spec::to_json(r, mapping);
@@ -226,10 +211,7 @@ struct JobManager::Impl {
         bump();
       };
 
-      TuningOutcome t = options.runner ? options.runner(spec, control) : run_tuning(spec, control);
-      if (stalled_at_checkpoint && t.stop == StopReason::cancelled && !token.cancelled()) {
-        t.stop = StopReason::stalled;
-      }
+      const TuningOutcome t = options.runner ? options.runner(spec, control) : run_tuning(spec, control);
       final_swarm = t.swarm;
       if (t.ziegler_nichols) {
         count(t.ziegler_nichols->simulations, t.ziegler_nichols->plant_steps);
