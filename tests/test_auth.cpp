@@ -51,6 +51,16 @@ TEST(BearerAuth, ReadsTheAuthorizationHeader) {
   EXPECT_FALSE(BearerAuth::protects("/metrics"));
 }
 
+TEST(BearerAuth, ReplacedTokensAreInForceForTheNextCheckAndOnStaysOn) {
+  BearerAuth auth({kToken});
+  auth.replace({kOtherToken});
+  EXPECT_EQ(auth.check("Bearer " + kToken), BearerAuth::Verdict::invalid);
+  EXPECT_EQ(auth.check("Bearer " + kOtherToken), BearerAuth::Verdict::allowed);
+  EXPECT_THROW(auth.replace({}), std::invalid_argument);
+  EXPECT_TRUE(auth.enabled());
+  EXPECT_EQ(auth.check("Bearer " + kOtherToken), BearerAuth::Verdict::allowed);
+}
+
 TEST(AuthTokensFile, OneTokenPerLineWithCommentsAndClearErrors) {
   TempDir dir;
   const std::string path = dir.file("tokens");

@@ -201,6 +201,40 @@ TEST(ServeStore, BearerTokensFromAFile) {
       client.Get("/v1/jobs", {{"Authorization", "Bearer serve-test-token-0123456789"}})->status,
       200);
   EXPECT_EQ(client.Get("/healthz")->status, 200);
+
+  // Rotated without a restart: SIGHUP reads the file again.
+  const auto status_with = [&](const std::string& token) {
+    return client.Get("/v1/jobs", {{"Authorization", "Bearer " + token}})->status;
+  };
+  write_bytes(tokens, "rotated-token-aaaaaaaaaaaa\nsecond-token-bbbbbbbbbbbb\n");
+  serve.process().signal(SIGHUP);
+  EXPECT_NE(serve.process()
+                .read_line_matching(std::regex("SIGHUP"))
+                .find("2 bearer token(s) from " + tokens + " in force"),
+            std::string::npos)
+      << serve.process().seen();
+  EXPECT_EQ(status_with("serve-test-token-0123456789"), 403);
+  EXPECT_EQ(status_with("rotated-token-aaaaaaaaaaaa"), 200);
+  EXPECT_EQ(status_with("second-token-bbbbbbbbbbbb"), 200);
+  // A file that went wrong keeps the tokens in force, and says why.
+  write_bytes(tokens, "# emptied by mistake\n");
+  serve.process().signal(SIGHUP);
+  const std::string kept = serve.process().read_line_matching(std::regex("SIGHUP"));
+  EXPECT_NE(kept.find("kept the tokens in force"), std::string::npos) << kept;
+  EXPECT_NE(kept.find("no tokens"), std::string::npos) << kept;
+  EXPECT_EQ(status_with("rotated-token-aaaaaaaaaaaa"), 200);
+  EXPECT_EQ(client.Get("/v1/jobs")->status, 401);
+}
+
+TEST(ServeStore, SighupWithoutATokensFileChangesNothing) {
+  ServeOnDatabase serve(":memory:");
+  ASSERT_GT(serve.port(), 0) << serve.process().log();
+  serve.process().signal(SIGHUP);
+  EXPECT_NE(serve.process().read_line_matching(std::regex("SIGHUP")).find("nothing to reload"),
+            std::string::npos);
+  EXPECT_EQ(serve.client().Get("/v1/jobs")->status, 200);  // still open, still serving
+  serve.process().signal(SIGTERM);
+  EXPECT_EQ(serve.process().wait(), 0);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "auth.hpp"
 
 #include <cctype>
+#include <stdexcept>
 
 namespace ehatune::server::detail {
 
@@ -16,12 +17,27 @@ bool constant_time_equal(std::string_view a, std::string_view b) {
   return diff == 0;
 }
 
+std::shared_ptr<const std::vector<std::string>> BearerAuth::current() const {
+  const std::lock_guard lock(mutex_);
+  return tokens_;
+}
+
+void BearerAuth::replace(std::vector<std::string> tokens) {
+  if (tokens.empty() && enabled()) {
+    throw std::invalid_argument("no tokens: authentication stays on with the tokens in force");
+  }
+  auto next = std::make_shared<const std::vector<std::string>>(std::move(tokens));
+  const std::lock_guard lock(mutex_);
+  tokens_ = std::move(next);
+}
+
 bool BearerAuth::protects(std::string_view path) {
   return path == "/v1" || path.starts_with("/v1/");
 }
 
 BearerAuth::Verdict BearerAuth::check(std::string_view authorization) const {
-  if (tokens_.empty()) return Verdict::allowed;
+  const std::shared_ptr<const std::vector<std::string>> tokens = current();
+  if (tokens->empty()) return Verdict::allowed;
   // RFC 6750: `Bearer` (any case), one or more spaces, the token.
   constexpr std::string_view kScheme = "bearer";
   if (authorization.size() <= kScheme.size()) return Verdict::missing;
@@ -38,7 +54,7 @@ BearerAuth::Verdict BearerAuth::check(std::string_view authorization) const {
   while (!token.empty() && (token.back() == ' ' || token.back() == '\t')) token.remove_suffix(1);
   if (token.empty()) return Verdict::missing;
   bool match = false;
-  for (const std::string& t : tokens_) match = constant_time_equal(t, token) || match;
+  for (const std::string& t : *tokens) match = constant_time_equal(t, token) || match;
   return match ? Verdict::allowed : Verdict::invalid;
 }
 

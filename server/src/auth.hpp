@@ -5,7 +5,11 @@
 // is not configured 403. Tokens are compared in constant time (the time depends on the length
 // of the presented token only, never on where it differs), against every configured token.
 // /healthz, /readyz and /metrics stay open (probes and scrapers; they reveal no job data).
+// The tokens can be replaced while requests are checked (`ehatune serve` on SIGHUP); a request
+// is checked against the set in force when it arrives.
 
+#include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,9 +24,13 @@ class BearerAuth {
   enum class Verdict { allowed, missing, invalid };
 
   /// No tokens: authentication is off and every request is allowed.
-  explicit BearerAuth(std::vector<std::string> tokens) : tokens_(std::move(tokens)) {}
+  explicit BearerAuth(std::vector<std::string> tokens)
+      : tokens_(std::make_shared<const std::vector<std::string>>(std::move(tokens))) {}
 
-  [[nodiscard]] bool enabled() const { return !tokens_.empty(); }
+  [[nodiscard]] bool enabled() const { return !current()->empty(); }
+  /// Puts `tokens` in force for the requests checked from now on. Authentication that is on
+  /// stays on: an empty set is refused (std::invalid_argument), as it is at start.
+  void replace(std::vector<std::string> tokens);
   /// True for the paths that need a token: "/v1" and everything under "/v1/".
   [[nodiscard]] static bool protects(std::string_view path);
   /// The verdict on a request to a protected path; `authorization` is the header's value (empty
@@ -30,7 +38,10 @@ class BearerAuth {
   [[nodiscard]] Verdict check(std::string_view authorization) const;
 
  private:
-  std::vector<std::string> tokens_;
+  [[nodiscard]] std::shared_ptr<const std::vector<std::string>> current() const;
+
+  mutable std::mutex mutex_;  // guards the pointer only; a set of tokens is never changed
+  std::shared_ptr<const std::vector<std::string>> tokens_;
 };
 
 }  // namespace ehatune::server::detail

@@ -15,14 +15,15 @@ namespace ehatune::server {
 
 namespace {
 
-/// Blocks SIGTERM and SIGINT in this thread and the threads it starts, so that only sigwait
-/// sees them; restores the previous mask on scope exit.
+/// Blocks SIGTERM, SIGINT and SIGHUP in this thread and the threads it starts, so that only
+/// sigwait sees them; restores the previous mask on scope exit.
 class BlockedSignals {
  public:
   BlockedSignals() {
     sigemptyset(&set_);
     sigaddset(&set_, SIGTERM);
     sigaddset(&set_, SIGINT);
+    sigaddset(&set_, SIGHUP);
     pthread_sigmask(SIG_BLOCK, &set_, &previous_);
   }
   ~BlockedSignals() { pthread_sigmask(SIG_SETMASK, &previous_, nullptr); }
@@ -42,6 +43,25 @@ class BlockedSignals {
   sigset_t set_{};
   sigset_t previous_{};
 };
+
+/// SIGHUP: reads the auth-tokens file again and puts its tokens in force; a file that cannot
+/// be read or holds no valid token leaves the tokens in force as they are.
+void reload_auth_tokens(Service& service, const ServerConfig& config, std::ostream& out) {
+  if (config.auth_tokens_file.empty()) {
+    out << "ehatune serve: SIGHUP: no auth-tokens file is configured; nothing to reload"
+        << std::endl;
+    return;
+  }
+  try {
+    std::vector<std::string> tokens = load_auth_tokens(config.auth_tokens_file);
+    const std::size_t n = tokens.size();
+    service.replace_auth_tokens(std::move(tokens));
+    out << "ehatune serve: SIGHUP: " << n << " bearer token(s) from " << config.auth_tokens_file
+        << " in force" << std::endl;
+  } catch (const std::exception& e) {
+    out << "ehatune serve: SIGHUP: kept the tokens in force: " << e.what() << std::endl;
+  }
+}
 
 }  // namespace
 
@@ -80,7 +100,13 @@ int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
     listen_returned = true;
   });
   int signal = 0;
-  while (signal == 0 && !listen_returned) signal = signals.wait(std::chrono::milliseconds(200));
+  while (signal == 0 && !listen_returned) {
+    signal = signals.wait(std::chrono::milliseconds(200));
+    if (signal == SIGHUP) {
+      reload_auth_tokens(service, config, out);
+      signal = 0;
+    }
+  }
   if (signal != 0) {
     out << "ehatune serve: " << (signal == SIGTERM ? "SIGTERM" : "SIGINT")
         << " received, shutting down" << std::endl;

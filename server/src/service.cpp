@@ -374,4 +374,8 @@ JobManager& Service::jobs() {
   return impl_->jobs;
 }
 
+void Service::replace_auth_tokens(std::vector<std::string> tokens) {
+  impl_->auth.replace(std::move(tokens));
+}
+
 }  // namespace ehatune::server

@@ -6,6 +6,8 @@
 
 #include <iosfwd>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "ehatune/server/config.hpp"
 #include "ehatune/server/job_manager.hpp"
@@ -45,6 +47,10 @@ class Service {
   [[nodiscard]] int port() const;
   [[nodiscard]] const ServerConfig& config() const;
   [[nodiscard]] JobManager& jobs();
+  /// Puts new bearer tokens in force for the requests that arrive from now on (config() keeps
+  /// the ones read at start). Throws std::invalid_argument for an empty set while
+  /// authentication is on: it stays on with the tokens in force.
+  void replace_auth_tokens(std::vector<std::string> tokens);
 
  private:
   struct Impl;
