@@ -50,6 +50,9 @@ add_dependencies(test_cli ehatune)
 # --- server (ehatune::server, `ehatune serve`) ---------------------------------------------------
 # The HTTP tests start the real service in-process on an ephemeral loopback port.
 ehatune_add_test(test_job_manager test_job_manager.cpp LIBS ehatune::server)
+# The progress view: fraction, elapsed time, ETA (server/src/job_json.hpp).
+ehatune_add_test(test_job_json test_job_json.cpp LIBS ehatune::server)
+target_include_directories(test_job_json PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 ehatune_add_test(test_server_config test_server_config.cpp LIBS ehatune::server)
 ehatune_add_test(test_server_api test_server_api.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 ehatune_add_test(test_server_bad_requests test_server_bad_requests.cpp

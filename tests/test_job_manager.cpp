@@ -95,6 +95,9 @@ TEST(JobManager, RunsAJobToSucceededWithTheResultOfTheCore) {
   ASSERT_TRUE(done.started_at && done.finished_at);
   EXPECT_LE(done.created_at, *done.started_at);
   EXPECT_LE(*done.started_at, *done.finished_at);
+  // Its running time up to the last iteration, within that of the whole tuning.
+  EXPECT_GT(done.run_seconds, 0.0);
+  EXPECT_LE(done.run_seconds, m.result(s.job.id)->at("elapsed_seconds").get<double>());
 
   // Bit-identical to the core's own run with another thread count, same serialiser.
   TuningControl direct;

@@ -351,8 +351,10 @@ TEST(SqliteJobStore, TheRunningTimeTravelsWithTheCheckpoint) {
   const std::string id = store->insert(new_job(spec)).id;
   store->mark_running(id, std::chrono::system_clock::now());
   for (std::size_t i = 0; i < 8; ++i) store->record_iteration(id, run[i].update, run[i].swarm);
+  EXPECT_EQ(store->find(id)->run_seconds, 12.0);  // the job's, up to its last iteration
   // Checkpoint after iteration 6: the time up to there, not up to iteration 8.
   EXPECT_EQ(store->rewind(id).elapsed_seconds, 9.0);
+  EXPECT_EQ(store->find(id)->run_seconds, 9.0);
   store->mark_running(id, std::chrono::system_clock::now());
   for (std::size_t i = 6; i < 8; ++i) store->record_iteration(id, run[i].update, run[i].swarm);
   store->suspend(id, run[7].swarm);  // a graceful stop keeps the time of its last iteration

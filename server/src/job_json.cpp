@@ -43,7 +43,9 @@ json progress_to_json(const JobSummary& job, TimePoint now) {
   if (finished) {
     eta = 0.0;
   } else if (job.status == JobStatus::running && p.iteration > 0 && elapsed.is_number()) {
-    const double per_iteration = elapsed.get<double>() / static_cast<double>(p.iteration);
+    // The running time per iteration (a restart's downtime left out), else the wall time.
+    const double ran = job.run_seconds > 0.0 ? job.run_seconds : elapsed.get<double>();
+    const double per_iteration = ran / static_cast<double>(p.iteration);
     eta = per_iteration * static_cast<double>(p.iterations - std::min(p.iteration, p.iterations));
   }
   return json{{"iteration", p.iteration},     {"iterations", p.iterations},

@@ -96,6 +96,7 @@ class MemoryJobStore final : public JobStore {
     r.history.push_back(update.entry);
     r.summary.progress = update.progress;
     r.summary.best = update.best;
+    r.summary.run_seconds = update.elapsed_seconds;
   }
 
   void finish(std::string_view id, const JobOutcome& outcome) override {
@@ -150,6 +151,7 @@ class MemoryJobStore final : public JobStore {
     r.summary.progress.iteration = 0;
     r.summary.progress.evaluations = 0;
     r.summary.best.reset();
+    r.summary.run_seconds = 0.0;
     return {};
   }
 

@@ -69,7 +69,7 @@ constexpr std::string_view kSummaryColumns =
     "sequence, name, status, spec, fingerprint, idempotency_key, iteration, iterations, "
     "evaluations, best_cost, best_status, best_gains, created_at, started_at, finished_at, "
     "error_code, error_message, stop_reason, cancel_requested, "
-    "EXISTS (SELECT 1 FROM results r WHERE r.job = jobs.sequence)";
+    "EXISTS (SELECT 1 FROM results r WHERE r.job = jobs.sequence), run_seconds";
 
 JobSummary read_summary(const Statement& s) {
   JobSummary j;
@@ -98,6 +98,7 @@ JobSummary read_summary(const Statement& s) {
   j.stop_reason = s.optional_text(17);
   j.cancel_requested = s.integer(18) != 0;
   j.has_result = s.integer(19) != 0;
+  j.run_seconds = s.real(20);
   return j;
 }
 

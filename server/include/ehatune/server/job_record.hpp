@@ -69,6 +69,8 @@ struct JobSummary {
   std::string idempotency_key;  ///< empty when none was given
   std::string fingerprint;      ///< identifies the spec, to tell a retry from a new request
   bool has_result = false;      ///< a result document is stored
+  /// Running time up to the last recorded iteration, over all the job's runs (no downtime).
+  double run_seconds = 0.0;
 };
 
 /// A job about to be stored.
