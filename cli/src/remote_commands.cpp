@@ -1,5 +1,5 @@
-// The commands that talk to the service (README.md "HTTP API") through ehatune::client: submit, status,
-// history, result, cancel, list, wait, and `simulate` when it goes to the service.
+// The commands that talk to the service (README.md "HTTP API") through ehatune::client: submit,
+// status, history, result, cancel, list, wait, and `simulate` when it goes to the service.
 
 #include <cstdio>
 #include <ostream>

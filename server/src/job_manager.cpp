@@ -211,7 +211,8 @@ struct JobManager::Impl {
         bump();
       };
 
-      const TuningOutcome t = options.runner ? options.runner(spec, control) : run_tuning(spec, control);
+      const TuningOutcome t =
+          options.runner ? options.runner(spec, control) : run_tuning(spec, control);
       final_swarm = t.swarm;
       if (t.ziegler_nichols) {
         count(t.ziegler_nichols->simulations, t.ziegler_nichols->plant_steps);

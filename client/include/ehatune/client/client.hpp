@@ -1,8 +1,8 @@
 #pragma once
 /// @file client.hpp
-/// ehatune::client — a C++ client of the tuning service (`ehatune serve`, README.md "HTTP API") over
-/// cpp-httplib. Every call returns a Result: the typed answer, or a ClientError saying whether the
-/// server could not be reached (transport), answered an error (http: its code, message and JSON
+/// ehatune::client — a C++ client of the tuning service (`ehatune serve`, README.md "HTTP API")
+/// over cpp-httplib. Every call returns a Result: the typed answer, or a ClientError saying whether
+/// the server could not be reached (transport), answered an error (http: its code, message and JSON
 /// path), answered nonsense (protocol), or did not answer in time (timeout).
 ///
 /// Each call is bounded by ClientOptions::timeout, retries included: connection failures and

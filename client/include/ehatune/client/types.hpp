@@ -1,8 +1,8 @@
 #pragma once
 /// @file types.hpp
-/// The service's JSON documents (README.md "HTTP API") as typed values. Numbers, gains and metrics are
-/// the engine's own types (ehatune::Metrics, PidGains, ZieglerNicholsResult), read from the JSON
-/// that ehatune::spec writes; each value also keeps the server's document in `raw`, so nothing
+/// The service's JSON documents (README.md "HTTP API") as typed values. Numbers, gains and metrics
+/// are the engine's own types (ehatune::Metrics, PidGains, ZieglerNicholsResult), read from the
+/// JSON that ehatune::spec writes; each value also keeps the server's document in `raw`, so nothing
 /// the server sends is lost.
 ///
 /// The parse functions throw ProtocolError when a document is not what the API describes; the

@@ -50,7 +50,7 @@ struct JobCounts {
 struct ResumePoint {
   std::optional<SwarmState> swarm;      ///< the last checkpoint; nullopt: the job starts afresh
   std::vector<nlohmann::json> history;  ///< the entries kept: iterations 1 .. swarm->iteration
-  double elapsed_seconds = 0.0;  ///< the job's running time up to the checkpoint (0 afresh)
+  double elapsed_seconds = 0.0;         ///< the job's running time up to the checkpoint (0 afresh)
 };
 
 class JobStore {
