@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ehatune/core/job.hpp"
@@ -23,6 +24,7 @@
 #include "ehatune/spec/job_spec_json.hpp"
 #include "ehatune/spec/result_json.hpp"
 #include "ehatune/spec/swarm_state_json.hpp"
+#include "result_test_support.hpp"
 
 namespace ehatune::test {
 
@@ -112,8 +114,7 @@ inline json reference_result(const JobSpec& spec) {
   control.threads = 1;
   json r = spec::to_json(run_tuning(spec, control), spec);
   r["spec"] = spec::to_json(spec);
-  r.erase("elapsed_seconds");
-  return r;
+  return without_elapsed(std::move(r));
 }
 
 inline server::SqliteStoreOptions sqlite_options(const std::string& path) {

@@ -3,20 +3,16 @@
 // `ehatune paper` is not run here (too slow); the paper experiment has its own test.
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 
+#include "cli_test_support.hpp"
 #include "ehatune/core/job.hpp"
 #include "ehatune/spec/job_spec_json.hpp"
+#include "result_test_support.hpp"
 
 #ifndef EHATUNE_BINARY
 #error "EHATUNE_BINARY must name the ehatune executable"
@@ -27,46 +23,11 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// Exit codes of cli/command_line.hpp (kept literal: a script sees these numbers).
-constexpr int kOk = 0;
-constexpr int kJobFailed = 1;
-constexpr int kBadUsage = 2;
+using namespace ehatune::test;
 
-std::string read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-struct RunResult {
-  int exit_code = -1;  ///< -1 when killed by a signal
-  std::string out;
-  std::string err;
-};
-
-/// A scratch directory for one test, removed afterwards.
-class CliTest : public ::testing::Test {
+/// Runs the binary on files in a scratch directory.
+class CliTest : public CliFixture {
  protected:
-  void SetUp() override {
-    // `simulate` and `paper` go to the service when EHATUNE_URL is set: these test the engine.
-    ::unsetenv("EHATUNE_URL");
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("ehatune_test_cli_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ignored;
-    fs::remove_all(dir_, ignored);
-  }
-
-  /// Writes `text` to a file in the scratch directory; returns its path.
-  std::string write(const std::string& name, const std::string& text) const {
-    const fs::path path = dir_ / name;
-    std::ofstream(path, std::ios::binary) << text;
-    return path.string();
-  }
-
   /// Runs `ehatune ARGS` through the shell (ARGS are already quoted where needed), optionally
   /// with standard input from `stdin_path`.
   RunResult run(const std::string& args, const std::string& stdin_path = "") const {
@@ -75,36 +36,9 @@ class CliTest : public ::testing::Test {
     std::string command = quote(EHATUNE_BINARY) + " " + args + " >" + quote(out.string()) + " 2>" +
                           quote(err.string());
     if (!stdin_path.empty()) command += " <" + quote(stdin_path);
-    const int status = std::system(command.c_str());
-    RunResult r;
-    if (status != -1 && WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-    r.out = read_file(out);
-    r.err = read_file(err);
-    return r;
+    return run_shell(command, out, err);
   }
-
-  static std::string quote(const std::string& s) { return "'" + s + "'"; }
-
-  /// stdout as JSON (fails the test when it is not).
-  static json parse_out(const RunResult& r) {
-    try {
-      return json::parse(r.out);
-    } catch (const json::exception& e) {
-      ADD_FAILURE() << "stdout is not JSON (" << e.what() << "):\n"
-                    << r.out << "\nstderr:\n"
-                    << r.err;
-      return json();
-    }
-  }
-
-  fs::path dir_;
 };
-
-/// A tuning result without the one field that depends on the clock.
-json without_elapsed(json result) {
-  result.erase("elapsed_seconds");
-  return result;
-}
 
 // ---------------------------------------------------------------------------------------------
 // spec
@@ -113,17 +47,17 @@ TEST_F(CliTest, SpecPrintsTheNormalisedPaperJob) {
   const json expected = ehatune::spec::to_json(ehatune::JobSpec{});
   const RunResult none = run("spec");
   EXPECT_EQ(none.exit_code, kOk) << none.err;
-  EXPECT_EQ(parse_out(none), expected);
+  EXPECT_EQ(stdout_json(none), expected);
   EXPECT_EQ(none.err, "");
 
   const std::string empty = write("empty.json", "{}");
   const RunResult file = run("spec " + quote(empty));
   EXPECT_EQ(file.exit_code, kOk) << file.err;
-  EXPECT_EQ(parse_out(file), expected);
+  EXPECT_EQ(stdout_json(file), expected);
 
   const RunResult piped = run("spec -", empty);
   EXPECT_EQ(piped.exit_code, kOk) << piped.err;
-  EXPECT_EQ(parse_out(piped), expected);
+  EXPECT_EQ(stdout_json(piped), expected);
 }
 
 TEST_F(CliTest, SpecFillsDefaultsAroundAPartialSpec) {
@@ -132,7 +66,7 @@ TEST_F(CliTest, SpecFillsDefaultsAroundAPartialSpec) {
           "tuner": {"particles": 4}})";
   const RunResult r = run("spec " + quote(write("partial.json", text)));
   ASSERT_EQ(r.exit_code, kOk) << r.err;
-  const json out = parse_out(r);
+  const json out = stdout_json(r);
   EXPECT_EQ(out, ehatune::spec::to_json(ehatune::spec::parse_job_spec_text(text)));
   EXPECT_EQ(out["controller"]["gains"]["ki"].get<double>(), 1000.0 / 0.02);
   EXPECT_EQ(out["tuner"]["particles"], 4);
@@ -140,7 +74,7 @@ TEST_F(CliTest, SpecFillsDefaultsAroundAPartialSpec) {
   // The output is itself a spec that normalises to itself.
   const RunResult again = run("spec " + quote(write("again.json", r.out)));
   EXPECT_EQ(again.exit_code, kOk) << again.err;
-  EXPECT_EQ(parse_out(again), out);
+  EXPECT_EQ(stdout_json(again), out);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -151,7 +85,7 @@ TEST_F(CliTest, SimulateSmallSpec) {
       run("simulate " +
           quote(write("small.json", R"({"simulation": {"duration": 0.05, "trace_points": 20}})")));
   ASSERT_EQ(r.exit_code, kOk) << r.err;
-  const json out = parse_out(r);
+  const json out = stdout_json(r);
   EXPECT_EQ(out["status"], "ok");
   EXPECT_EQ(out["message"], "");
   EXPECT_DOUBLE_EQ(out["time_reached"].get<double>(), 0.05);
@@ -175,7 +109,7 @@ TEST_F(CliTest, SimulateWithAbsurdGainsFailsWithAFiniteCost) {
       "simulation": {"duration": 0.05},
       "controller": {"type": "pid", "gains": {"kp": 1e7, "ki": 0, "kd": 0}}})")));
   EXPECT_EQ(relay.exit_code, kOk) << relay.err;
-  EXPECT_EQ(parse_out(relay)["status"], "ok");
+  EXPECT_EQ(stdout_json(relay)["status"], "ok");
 
   for (const char* text :
        {R"({"plant": {"u_max": 1e6}, "simulation": {"duration": 0.05},
@@ -184,7 +118,7 @@ TEST_F(CliTest, SimulateWithAbsurdGainsFailsWithAFiniteCost) {
     SCOPED_TRACE(text);
     const RunResult r = run("simulate " + quote(write("absurd.json", text)));
     EXPECT_EQ(r.exit_code, kJobFailed) << r.err;
-    const json out = parse_out(r);
+    const json out = stdout_json(r);
     const std::string status = out["status"].get<std::string>();
     EXPECT_TRUE(status == "diverged" || status == "stroke_limit") << status;
     EXPECT_NE(out["message"].get<std::string>(), "");
@@ -260,7 +194,7 @@ TEST_F(CliTest, TuneSmallPsoIsDeterministicAcrossThreads) {
 
   const RunResult one = run("tune " + quote(spec) + " --threads 1");
   ASSERT_EQ(one.exit_code, kOk) << one.err;
-  const json a = parse_out(one);
+  const json a = stdout_json(one);
   EXPECT_EQ(a["method"], "pso");
   EXPECT_EQ(a["stop_reason"], "iterations");
   EXPECT_EQ(a["status"], "ok");
@@ -285,7 +219,7 @@ TEST_F(CliTest, TuneSmallPsoIsDeterministicAcrossThreads) {
   const RunResult two = run("tune " + quote(spec) + " --threads=2 --quiet");
   ASSERT_EQ(two.exit_code, kOk) << two.err;
   EXPECT_EQ(two.err, "");  // --quiet
-  const json b = parse_out(two);
+  const json b = stdout_json(two);
   EXPECT_EQ(without_elapsed(a), without_elapsed(b));
   // Bit-identical numbers, not merely equal after rounding: the text is the same too.
   EXPECT_EQ(without_elapsed(a).dump(), without_elapsed(b).dump());
@@ -295,7 +229,7 @@ TEST_F(CliTest, TuneZieglerNicholsReportsKuAndTu) {
   const RunResult r =
       run("tune " + quote(write("zn.json", R"({"tuner": {"method": "ziegler_nichols"}})")));
   ASSERT_EQ(r.exit_code, kOk) << r.err;
-  const json out = parse_out(r);
+  const json out = stdout_json(r);
   EXPECT_EQ(out["method"], "ziegler_nichols");
   EXPECT_TRUE(out["history"].empty());
   const json& zn = out["ziegler_nichols"];

@@ -9,9 +9,8 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 
+#include "cli_test_support.hpp"
 #include "ehatune/client/client.hpp"
 #include "server_test_support.hpp"
 
@@ -27,60 +26,15 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// Exit codes of cli/command_line.hpp (literal: a script sees these numbers).
-constexpr int kOk = 0;
-constexpr int kJobFailed = 1;
-constexpr int kBadUsage = 2;
-constexpr int kUnreachable = 3;
-constexpr int kDetached = 130;
-
-std::string read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-std::string quote(const std::string& s) {
-  std::string out = "'";
-  for (char ch : s) out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-  return out + "'";
-}
-
 std::size_t count(const std::string& text, const std::string& part) {
   std::size_t n = 0;
   for (auto at = text.find(part); at != std::string::npos; at = text.find(part, at + 1)) ++n;
   return n;
 }
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-  double seconds = 0.0;
-};
-
 /// A running service and a scratch directory; runs the binary through the shell.
-class CliRemote : public ::testing::Test {
+class CliRemote : public CliFixture {
  public:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("ehatune_test_cli_remote_" + std::to_string(::getpid()) + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    ::unsetenv("EHATUNE_URL");
-    ::unsetenv("EHATUNE_TOKEN");
-  }
-  void TearDown() override {
-    std::error_code ignored;
-    fs::remove_all(dir_, ignored);
-  }
-
-  std::string write(const std::string& name, const std::string& text) const {
-    const fs::path path = dir_ / name;
-    std::ofstream(path, std::ios::binary) << text;
-    return path.string();
-  }
-
   [[nodiscard]] std::string binary() const { return quote(EHATUNE_BINARY); }
   [[nodiscard]] std::string url_flag() const { return " --url " + server_.base_url(); }
 
@@ -90,28 +44,7 @@ class CliRemote : public ::testing::Test {
     const fs::path err = dir_ / "stderr.txt";
     const std::string command = env + " " + binary() + " " + args + " >" + quote(out.string()) +
                                 " 2>" + quote(err.string()) + " </dev/null";
-    return shell(command, out, err);
-  }
-
-  /// Runs a shell command; its output files are read afterwards.
-  static RunResult shell(const std::string& command, const fs::path& out, const fs::path& err) {
-    const auto t0 = Clock::now();
-    const int status = std::system(command.c_str());
-    RunResult r;
-    r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-    if (status != -1 && WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-    r.out = read_file(out);
-    if (!err.empty()) r.err = read_file(err);
-    return r;
-  }
-
-  static json parse(const RunResult& r) {
-    try {
-      return json::parse(r.out);
-    } catch (const json::exception& e) {
-      ADD_FAILURE() << "stdout is not JSON (" << e.what() << "):\n" << r.out << "\n" << r.err;
-      return json();
-    }
+    return run_shell(command, out, err);
   }
 
   [[nodiscard]] client::Client client() const { return client::Client(server_.base_url()); }
@@ -136,7 +69,7 @@ TEST_F(CliRemote, SubmitWaitPrintsPlainLinesAndTheJob) {
   const std::string spec = write("small.json", kSmall);
   const RunResult r = run("submit " + quote(spec) + " --wait" + url_flag());
   ASSERT_EQ(r.exit_code, kOk) << r.err;
-  const json job = parse(r);
+  const json job = stdout_json(r);
   EXPECT_EQ(job["status"], "succeeded");
   const std::string id = job["id"].get<std::string>();
   // stderr: one plain line per iteration (no \r), then the final line.
@@ -154,23 +87,23 @@ TEST_F(CliRemote, SubmitWaitPrintsPlainLinesAndTheJob) {
   const RunResult quiet = run("submit " + quote(spec) + " --wait --quiet" + url_flag());
   EXPECT_EQ(quiet.exit_code, kOk);
   EXPECT_EQ(quiet.err, "");
-  EXPECT_EQ(parse(quiet)["status"], "succeeded");
+  EXPECT_EQ(stdout_json(quiet)["status"], "succeeded");
 }
 
 TEST_F(CliRemote, EveryCommandInAPipeWithItsExitCode) {
   const std::string spec = write("small.json", kSmall);
   const RunResult submitted = run("submit " + quote(spec) + url_flag());
   ASSERT_EQ(submitted.exit_code, kOk) << submitted.err;
-  const std::string id = parse(submitted)["id"].get<std::string>();
+  const std::string id = stdout_json(submitted)["id"].get<std::string>();
   EXPECT_EQ(submitted.err, "");
 
   const RunResult waited = run("wait " + id + " --quiet" + url_flag());
   ASSERT_EQ(waited.exit_code, kOk) << waited.err;
-  EXPECT_EQ(parse(waited)["status"], "succeeded");
+  EXPECT_EQ(stdout_json(waited)["status"], "succeeded");
 
   const RunResult status = run("status " + id + url_flag());
   EXPECT_EQ(status.exit_code, kOk) << status.err;
-  const json job = parse(status);
+  const json job = stdout_json(status);
   EXPECT_EQ(job["status"], "succeeded");
   EXPECT_TRUE(job.contains("spec"));
 
@@ -182,7 +115,7 @@ TEST_F(CliRemote, EveryCommandInAPipeWithItsExitCode) {
 
   const RunResult history = run("history " + id + " --since 3" + url_flag());
   EXPECT_EQ(history.exit_code, kOk) << history.err;
-  const json h = parse(history);
+  const json h = stdout_json(history);
   ASSERT_EQ(h["history"].size(), 2U);
   EXPECT_EQ(h["history"][0]["iteration"], 4);
   const RunResult history_table = run("history " + id + " --output table" + url_flag());
@@ -190,7 +123,7 @@ TEST_F(CliRemote, EveryCommandInAPipeWithItsExitCode) {
 
   const RunResult result = run("result " + id + url_flag());
   EXPECT_EQ(result.exit_code, kOk) << result.err;
-  const json res = parse(result);
+  const json res = stdout_json(result);
   EXPECT_EQ(res["evaluations"], 20);
   EXPECT_TRUE(res["gains"]["kp"].is_number());
   const RunResult result_table = run("result " + id + " --output table" + url_flag());
@@ -199,7 +132,7 @@ TEST_F(CliRemote, EveryCommandInAPipeWithItsExitCode) {
 
   const RunResult list = run("list --status succeeded" + url_flag());
   EXPECT_EQ(list.exit_code, kOk) << list.err;
-  EXPECT_EQ(parse(list)["jobs"][0]["id"], id);
+  EXPECT_EQ(stdout_json(list)["jobs"][0]["id"], id);
   const RunResult list_table = run("list --output table" + url_flag());
   EXPECT_NE(list_table.out.find(id), std::string::npos);
   EXPECT_NE(list_table.out.find("succeeded  5/5"), std::string::npos) << list_table.out;
@@ -219,7 +152,7 @@ TEST_F(CliRemote, EveryCommandInAPipeWithItsExitCode) {
   EXPECT_EQ(cancel.exit_code, kOk) << cancel.err;
   const RunResult ended = run("wait " + running + url_flag());
   EXPECT_EQ(ended.exit_code, kJobFailed) << ended.err;
-  EXPECT_EQ(parse(ended)["status"], "cancelled");
+  EXPECT_EQ(stdout_json(ended)["status"], "cancelled");
   EXPECT_NE(ended.err.find(running + " cancelled: "), std::string::npos) << ended.err;
   EXPECT_EQ(run("status " + running + url_flag()).exit_code, kJobFailed);
 }
@@ -295,7 +228,7 @@ TEST_F(CliRemote, UrlFromTheEnvironmentAndSimulateOnTheServiceOrHere) {
   // Other service commands take EHATUNE_URL too.
   const RunResult list = run("list", env);
   EXPECT_EQ(list.exit_code, kOk) << list.err;
-  EXPECT_TRUE(parse(list).contains("jobs"));
+  EXPECT_TRUE(stdout_json(list).contains("jobs"));
 }
 
 TEST(CliRemoteAuth, TokenFromTheFlagOrTheEnvironment) {
@@ -306,10 +239,10 @@ TEST(CliRemoteAuth, TokenFromTheFlagOrTheEnvironment) {
   const fs::path out = dir / ("ehatune_cli_auth_" + std::to_string(::getpid()) + ".out");
   const fs::path err = dir / ("ehatune_cli_auth_" + std::to_string(::getpid()) + ".err");
   const auto run = [&](const std::string& env, const std::string& args) {
-    return CliRemote::shell(env + " " + quote(EHATUNE_BINARY) + " list --url " + server.base_url() +
-                                " " + args + " >" + quote(out.string()) + " 2>" +
-                                quote(err.string()) + " </dev/null",
-                            out, err);
+    return run_shell(env + " " + quote(EHATUNE_BINARY) + " list --url " + server.base_url() + " " +
+                         args + " >" + quote(out.string()) + " 2>" + quote(err.string()) +
+                         " </dev/null",
+                     out, err);
   };
   const RunResult none = run("", "");
   EXPECT_EQ(none.exit_code, kBadUsage);
@@ -338,7 +271,7 @@ TEST_F(CliRemote, AJobCancelledByAnotherClientExitsOne) {
   const RunResult r = run("submit " + quote(spec) + " --wait" + url_flag());
   canceller.join();
   EXPECT_EQ(r.exit_code, kJobFailed) << r.err;
-  EXPECT_EQ(parse(r)["status"], "cancelled");
+  EXPECT_EQ(stdout_json(r)["status"], "cancelled");
   EXPECT_NE(r.err.find(" cancelled: "), std::string::npos) << r.err;
 }
 
@@ -420,7 +353,8 @@ TEST_F(CliRemote, ProgressBarRedrawsOneLineOnATerminal) {
   const std::string spec = write("eight.json", small_spec(4, 8, 0.05).dump());
   const fs::path out = dir_ / "tty.txt";
   const std::string inner = binary() + " submit " + quote(spec) + " --wait" + url_flag();
-  const RunResult r = shell(in_a_terminal(inner) + " </dev/null >" + quote(out.string()), out, "");
+  const RunResult r =
+      run_shell(in_a_terminal(inner) + " </dev/null >" + quote(out.string()), out, "");
   ASSERT_EQ(r.exit_code, kOk) << r.out;
   // The bar: drawn at 0, then redrawn in place with \r (the first and the last iteration always).
   EXPECT_GE(count(r.out, "\r[....................] 0/8  job-"), 1U) << r.out;
@@ -456,7 +390,7 @@ RunResult ctrl_c_in_a_terminal(const fs::path& dir, const std::string& id, const
   const fs::path out = dir / "tty.txt";
   const std::string inner = quote(EHATUNE_BINARY) + " wait " + id + " --url " + url;
   const std::string feeder = write_feeder(dir, out, answer);
-  return CliRemote::shell(
+  return run_shell(
       "sh " + quote(feeder) + " | " + in_a_terminal(inner) + " >" + quote(out.string()), out, "");
 }
 

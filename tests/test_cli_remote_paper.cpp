@@ -2,13 +2,9 @@
 // simulations of Table II) and must print exactly what `ehatune paper` computes here: the same
 // engine, the same seed. One full paper run each way (about 11 s each on two cores).
 
-#include <sys/wait.h>
-
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 
+#include "cli_test_support.hpp"
 #include "server_test_support.hpp"
 
 #ifndef EHATUNE_BINARY
@@ -20,48 +16,34 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Outcome {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-Outcome run(const std::string& args) {
+RunResult run(const std::string& args) {
   const fs::path dir = fs::temp_directory_path();
   const std::string tag = std::to_string(::getpid());
   const fs::path out = dir / ("ehatune_paper_" + tag + ".out");
   const fs::path err = dir / ("ehatune_paper_" + tag + ".err");
-  const std::string command = std::string("'") + EHATUNE_BINARY + "' " + args + " >'" +
-                              out.string() + "' 2>'" + err.string() + "' </dev/null";
-  const int status = std::system(command.c_str());
-  Outcome r;
-  if (status != -1 && WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-  const auto read = [](const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  };
-  r.out = read(out);
-  r.err = read(err);
+  const RunResult r = run_shell(quote(EHATUNE_BINARY) + " " + args + " >" + quote(out.string()) +
+                                    " 2>" + quote(err.string()) + " </dev/null",
+                                out, err);
   fs::remove(out);
   fs::remove(err);
   return r;
 }
 
-json without_elapsed(json j) {
+json without_pso_elapsed(json j) {
   j["pso"].erase("elapsed_seconds");
   return j;
 }
 
 TEST(PaperThroughTheService, SameNumbersAsTheLocalRun) {
   ::unsetenv("EHATUNE_URL");
-  const Outcome local = run("paper --json --quiet --local");
+  const RunResult local = run("paper --json --quiet --local");
   ASSERT_EQ(local.exit_code, 0) << local.err;
   TestServer server;
-  const Outcome remote = run("paper --json --url " + server.base_url());
+  const RunResult remote = run("paper --json --url " + server.base_url());
   ASSERT_EQ(remote.exit_code, 0) << remote.err;
   const json l = json::parse(local.out);
   const json r = json::parse(remote.out);
-  EXPECT_EQ(without_elapsed(r), without_elapsed(l));
+  EXPECT_EQ(without_pso_elapsed(r), without_pso_elapsed(l));
   ASSERT_EQ(r["rows"].size(), 4U);
   EXPECT_EQ(r["rows"][2]["name"], "SMC+PSO");
   EXPECT_EQ(r["pso"]["evaluations"], 3000);

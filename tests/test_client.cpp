@@ -7,6 +7,7 @@
 #include "ehatune/core/job.hpp"
 #include "ehatune/spec/job_spec_json.hpp"
 #include "ehatune/spec/result_json.hpp"
+#include "result_test_support.hpp"
 #include "server_test_support.hpp"
 
 #include <atomic>
@@ -167,11 +168,6 @@ std::vector<std::size_t> one_to(std::size_t n) {
   std::vector<std::size_t> v;
   for (std::size_t i = 1; i <= n; ++i) v.push_back(i);
   return v;
-}
-
-json without_elapsed(json j) {
-  j.erase("elapsed_seconds");
-  return j;
 }
 
 // =============================================================================================

@@ -12,6 +12,7 @@
 #include "ehatune/server/forwarding_job_store.hpp"
 #include "ehatune/server/job_manager.hpp"
 #include "ehatune/server/store_health.hpp"
+#include "result_test_support.hpp"
 #include "server_test_support.hpp"
 #include "store_test_support.hpp"
 
@@ -109,11 +110,6 @@ server::ManagerOptions quick_retries() {
   o.store_retry = 5ms;
   o.store_retry_max = 20ms;
   return o;
-}
-
-json without_elapsed(json result) {
-  result.erase("elapsed_seconds");
-  return result;
 }
 
 TEST(HealthTrackingStore, ARefusedWriteMarksItUnwritableUntilAWriteGoesThrough) {
