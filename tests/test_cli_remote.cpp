@@ -56,7 +56,6 @@ class CliRemote : public CliFixture {
   }
 
   TestServer server_;
-  fs::path dir_;
 };
 
 const char* kSmall =
