@@ -14,8 +14,8 @@
 
 #include "ehatune/core/job.hpp"
 #include "ehatune/server/sqlite_job_store.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 
 namespace {
 
@@ -37,7 +37,7 @@ void BM_RecordIteration(benchmark::State& state) {
     JobSpec spec;
     spec.tuner.pso.particles = particles;
     spec.tuner.pso.iterations = 10'000;
-    const nlohmann::json normalised = spec::to_json(spec);
+    const nlohmann::json normalised = wire::to_json(spec);
     const std::string id =
         store
             ->insert(server::NewJob{"bench", normalised, 10'000, "", normalised.dump(),
@@ -55,13 +55,13 @@ void BM_RecordIteration(benchmark::State& state) {
     server::IterationUpdate update;
     update.best = server::JobBest{
         0.00174200, "ok",
-        spec::gains_to_json(mapping.apply(controller_params(spec), report.gbest_position))};
+        wire::gains_to_json(mapping.apply(controller_params(spec), report.gbest_position))};
     for (auto _ : state) {
       ++swarm.iteration;
       swarm.evaluations += particles;
       report.iteration = swarm.iteration;
       report.evaluations = swarm.evaluations;
-      update.entry = spec::to_json(report, mapping);
+      update.entry = wire::to_json(report, mapping);
       update.progress = server::JobProgress{swarm.iteration, 10'000, swarm.evaluations};
       store->record_iteration(id, update, swarm);
       if (swarm.iteration == 9'999) state.SkipWithError("out of iterations");

@@ -13,7 +13,7 @@ add_library(ehatune_cli
 )
 add_library(ehatune::cli ALIAS ehatune_cli)
 target_include_directories(ehatune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(ehatune_cli PUBLIC ehatune::core ehatune::spec
+target_link_libraries(ehatune_cli PUBLIC ehatune::core ehatune::wire
                       PRIVATE ehatune::server ehatune::client ehatune_warnings)
 
 add_executable(ehatune src/main.cpp)

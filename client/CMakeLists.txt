@@ -19,7 +19,7 @@ target_include_directories(ehatune_client PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # httplib is private: no public header includes it.
-target_link_libraries(ehatune_client PUBLIC ehatune::spec
+target_link_libraries(ehatune_client PUBLIC ehatune::wire
                       PRIVATE PkgConfig::HTTPLIB Threads::Threads ehatune_warnings)
 set_target_properties(ehatune_client PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME client)
 

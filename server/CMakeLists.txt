@@ -39,5 +39,5 @@ target_include_directories(ehatune_server
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(ehatune_server
-  PUBLIC ehatune::core ehatune::spec nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC ehatune::core ehatune::wire nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE PkgConfig::HTTPLIB TBB::tbb SQLite::SQLite3 ehatune_warnings)

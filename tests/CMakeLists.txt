@@ -38,11 +38,11 @@ ehatune_add_test(test_tuning_problem test_tuning_problem.cpp LIBS ehatune::core)
 ehatune_add_test(test_paper_experiment test_paper_experiment.cpp LIBS ehatune::core SINGLE_PROCESS)
 # --- end core ------------------------------------------------------------------------------------
 
-# --- spec (ehatune::spec) and cli (the ehatune executable) --------------------------------------
-ehatune_add_test(test_job_spec test_job_spec.cpp LIBS ehatune::spec)
-ehatune_add_test(test_result_json test_result_json.cpp LIBS ehatune::spec)
+# --- spec (ehatune::wire) and cli (the ehatune executable) --------------------------------------
+ehatune_add_test(test_job_spec test_job_spec.cpp LIBS ehatune::wire)
+ehatune_add_test(test_result_json test_result_json.cpp LIBS ehatune::wire)
 # Runs the real binary on temporary spec files.
-ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::spec)
+ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::wire)
 target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_cli ehatune)
 # --- end spec and cli ----------------------------------------------------------------------------
@@ -96,12 +96,12 @@ add_dependencies(test_serve_store ehatune)
 # job is bit-identical to `ehatune tune`; finished jobs survive restarts. One process: its cases
 # share the reference run.
 ehatune_add_test(test_crash_resume test_crash_resume.cpp
-                 LIBS ehatune::server ehatune::spec PkgConfig::HTTPLIB SINGLE_PROCESS)
+                 LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB SINGLE_PROCESS)
 target_compile_definitions(test_crash_resume PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_crash_resume ehatune)
 # 200 small jobs over 20 s on two threads, all succeeded, all there after a restart (~25 s).
 ehatune_add_test(test_store_load test_store_load.cpp
-                 LIBS ehatune::server ehatune::spec PkgConfig::HTTPLIB SINGLE_PROCESS)
+                 LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB SINGLE_PROCESS)
 target_compile_definitions(test_store_load PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_store_load ehatune)
 # deploy/: systemd-analyze verify and security of the unit, the Dockerfile's stages, the install

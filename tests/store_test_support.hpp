@@ -21,9 +21,9 @@
 #include "ehatune/core/job.hpp"
 #include "ehatune/server/job_store.hpp"
 #include "ehatune/server/sqlite_job_store.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
-#include "ehatune/spec/swarm_state_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
+#include "ehatune/wire/swarm_state_json.hpp"
 #include "result_test_support.hpp"
 
 namespace ehatune::test {
@@ -66,7 +66,7 @@ inline void write_bytes(const std::string& path, const std::string& bytes) {
 /// A small PSO spec: `particles` x `iterations` runs of `duration` seconds.
 inline JobSpec small_job_spec(std::size_t particles = 4, std::size_t iterations = 6,
                               double duration = 0.05, std::uint64_t seed = 1) {
-  return spec::parse_job_spec(
+  return wire::parse_job_spec(
       json{{"simulation", {{"duration", duration}}},
            {"tuner", {{"particles", particles}, {"iterations", iterations}, {"seed", seed}}}});
 }
@@ -75,7 +75,7 @@ inline JobSpec small_job_spec(std::size_t particles = 4, std::size_t iterations 
 inline server::NewJob new_job(const JobSpec& spec, std::string key = {}) {
   server::NewJob j;
   j.name = spec.name;
-  j.spec = spec::to_json(spec);
+  j.spec = wire::to_json(spec);
   j.iterations = spec.tuner.pso.iterations;
   j.idempotency_key = std::move(key);
   j.fingerprint = j.spec.dump();
@@ -98,10 +98,10 @@ inline std::vector<RecordedIteration> recorded_run(const JobSpec& spec) {
   control.threads = 1;
   control.on_iteration = [&](const IterationReport& r, const SwarmState& s) {
     server::IterationUpdate u;
-    u.entry = spec::to_json(r, mapping);
+    u.entry = wire::to_json(r, mapping);
     u.progress = server::JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
     u.best = server::JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
-                             spec::gains_to_json(mapping.apply(base, r.gbest_position))};
+                             wire::gains_to_json(mapping.apply(base, r.gbest_position))};
     out.push_back(RecordedIteration{u, s});
   };
   (void)run_tuning(spec, control);
@@ -112,8 +112,8 @@ inline std::vector<RecordedIteration> recorded_run(const JobSpec& spec) {
 inline json reference_result(const JobSpec& spec) {
   TuningControl control;
   control.threads = 1;
-  json r = spec::to_json(run_tuning(spec, control), spec);
-  r["spec"] = spec::to_json(spec);
+  json r = wire::to_json(run_tuning(spec, control), spec);
+  r["spec"] = wire::to_json(spec);
   return without_elapsed(std::move(r));
 }
 

@@ -11,7 +11,7 @@
 
 #include "cli_test_support.hpp"
 #include "ehatune/core/job.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
 #include "result_test_support.hpp"
 
 #ifndef EHATUNE_BINARY
@@ -44,7 +44,7 @@ class CliTest : public CliFixture {
 // spec
 
 TEST_F(CliTest, SpecPrintsTheNormalisedPaperJob) {
-  const json expected = ehatune::spec::to_json(ehatune::JobSpec{});
+  const json expected = ehatune::wire::to_json(ehatune::JobSpec{});
   const RunResult none = run("spec");
   EXPECT_EQ(none.exit_code, kOk) << none.err;
   EXPECT_EQ(stdout_json(none), expected);
@@ -67,7 +67,7 @@ TEST_F(CliTest, SpecFillsDefaultsAroundAPartialSpec) {
   const RunResult r = run("spec " + quote(write("partial.json", text)));
   ASSERT_EQ(r.exit_code, kOk) << r.err;
   const json out = stdout_json(r);
-  EXPECT_EQ(out, ehatune::spec::to_json(ehatune::spec::parse_job_spec_text(text)));
+  EXPECT_EQ(out, ehatune::wire::to_json(ehatune::wire::parse_job_spec_text(text)));
   EXPECT_EQ(out["controller"]["gains"]["ki"].get<double>(), 1000.0 / 0.02);
   EXPECT_EQ(out["tuner"]["particles"], 4);
   EXPECT_EQ(out["tuner"]["iterations"], 100);
@@ -208,7 +208,7 @@ TEST_F(CliTest, TuneSmallPsoIsDeterministicAcrossThreads) {
   EXPECT_EQ(a["gbest_cost"], a["history"][2]["gbest_cost"]);
   EXPECT_EQ(a["gains"]["kp"], a["history"][2]["gbest"]["kp"]);
   EXPECT_TRUE(a["elapsed_seconds"].is_number());
-  EXPECT_EQ(a["spec"], ehatune::spec::to_json(ehatune::spec::parse_job_spec_text(text)));
+  EXPECT_EQ(a["spec"], ehatune::wire::to_json(ehatune::wire::parse_job_spec_text(text)));
   // gbest never gets worse.
   EXPECT_LE(a["history"][2]["gbest_cost"].get<double>(),
             a["history"][0]["gbest_cost"].get<double>());

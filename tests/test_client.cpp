@@ -5,8 +5,8 @@
 #include "ehatune/client/client.hpp"
 #include "ehatune/client/sse.hpp"
 #include "ehatune/core/job.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 #include "result_test_support.hpp"
 #include "server_test_support.hpp"
 
@@ -252,8 +252,8 @@ TEST_F(ClientAgainstServer, SubmitWaitHistoryResultAndListAJob) {
   EXPECT_FALSE(id.empty());
   EXPECT_FALSE(submitted->finished());
   EXPECT_EQ(submitted->progress.iterations, 5U);
-  const JobSpec spec = spec::parse_job_spec(spec_doc);
-  EXPECT_EQ(submitted->spec, spec::to_json(spec));  // the normalised spec
+  const JobSpec spec = wire::parse_job_spec(spec_doc);
+  EXPECT_EQ(submitted->spec, wire::to_json(spec));  // the normalised spec
 
   Recorder rec;
   std::vector<std::string> fallbacks;
@@ -292,8 +292,8 @@ TEST_F(ClientAgainstServer, SubmitWaitHistoryResultAndListAJob) {
   const auto result = client_.result(id);
   ASSERT_TRUE(result) << result.error().describe();
   const TuningOutcome local = run_tuning(spec);
-  json expected = spec::to_json(local, spec);
-  expected["spec"] = spec::to_json(spec);
+  json expected = wire::to_json(local, spec);
+  expected["spec"] = wire::to_json(spec);
   EXPECT_EQ(without_elapsed(result->raw), without_elapsed(expected));
   EXPECT_EQ(result->status, SimStatus::ok);
   EXPECT_EQ(result->history.size(), 5U);
@@ -413,8 +413,8 @@ TEST_F(ClientAgainstServer, SimulateIsTheEngineRun) {
       {"controller", {{"type", "pid"}, {"gains", {{"kp", 1020}, {"ti", 0.015}, {"td", 0.0038}}}}}};
   const auto r = client_.simulate(doc);
   ASSERT_TRUE(r) << r.error().describe();
-  const SimulationOutcome local = run_simulation(spec::parse_job_spec(doc));
-  EXPECT_EQ(r->raw, spec::to_json(local));
+  const SimulationOutcome local = run_simulation(wire::parse_job_spec(doc));
+  EXPECT_EQ(r->raw, wire::to_json(local));
   EXPECT_EQ(r->status, SimStatus::ok);
   EXPECT_EQ(r->metrics.rmse, local.result.metrics.rmse);
   EXPECT_EQ(r->gains.controller, ControllerType::pid);

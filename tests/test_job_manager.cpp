@@ -12,8 +12,8 @@
 #include <thread>
 
 #include "ehatune/server/forwarding_job_store.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 
 namespace ehatune::server {
 namespace {
@@ -22,7 +22,7 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 
 JobSpec small(std::size_t particles = 4, std::size_t iterations = 5, double duration = 0.05) {
-  return spec::parse_job_spec(
+  return wire::parse_job_spec(
       json{{"simulation", {{"duration", duration}}},
            {"tuner", {{"particles", particles}, {"iterations", iterations}}}});
 }
@@ -103,8 +103,8 @@ TEST(JobManager, RunsAJobToSucceededWithTheResultOfTheCore) {
   TuningControl direct;
   direct.threads = 1;
   const TuningOutcome core = run_tuning(spec, direct);
-  json expected = spec::to_json(core, spec);
-  expected["spec"] = spec::to_json(spec);
+  json expected = wire::to_json(core, spec);
+  expected["spec"] = wire::to_json(spec);
   json got = *m.result(s.job.id);
   expected.erase("elapsed_seconds");
   got.erase("elapsed_seconds");
@@ -256,7 +256,7 @@ TEST(JobManager, CancelsQueuedJobsAtOnceAndRunningJobsWithinAnIteration) {
 
 TEST(JobManager, AJobWhoseSimulationsAllFailEndsFailedWithAReason) {
   // Negative proportional gain: every candidate drives the piston into the end stop.
-  const JobSpec spec = spec::parse_job_spec(json::parse(R"({
+  const JobSpec spec = wire::parse_job_spec(json::parse(R"({
     "controller": {"type": "pid", "gains": {"kp": -1000, "ki": 0, "kd": 0}},
     "simulation": {"duration": 0.4},
     "tuner": {"tune": ["kp"], "bounds": {"kp": [-3000, -1000]}, "particles": 4, "iterations": 3}
@@ -349,7 +349,7 @@ TEST(JobManager, TheStoreReceivesASwarmCheckpointThatResumesBitIdentically) {
   TuningControl resume;
   resume.resume = checkpoints[2];
   const TuningOutcome rest = run_tuning(spec, resume);
-  const json resumed = spec::to_json(rest, spec).at("history");
+  const json resumed = wire::to_json(rest, spec).at("history");
   ASSERT_EQ(resumed.size(), 3u);
   for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(resumed[i], history[i + 3]);
 }

@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "ehatune/core/job.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/spec_error.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/spec_error.hpp"
 
 namespace {
 
@@ -27,9 +27,9 @@ using ehatune::Metric;
 using ehatune::RigParams;
 using ehatune::TunedDimension;
 using ehatune::TunedParameter;
-using ehatune::spec::parse_job_spec;
-using ehatune::spec::parse_job_spec_text;
-using ehatune::spec::SpecError;
+using ehatune::wire::parse_job_spec;
+using ehatune::wire::parse_job_spec_text;
+using ehatune::wire::SpecError;
 using nlohmann::json;
 
 // ---------------------------------------------------------------------------------------------
@@ -114,14 +114,14 @@ void expect_same_spec(const JobSpec& a, const JobSpec& b) {
 /// parse(to_json(s)) and parse_text(to_json(s).dump()) both give s back, and to_json is a fixed
 /// point of the round trip.
 void expect_round_trip(const JobSpec& s) {
-  const json normalised = ehatune::spec::to_json(s);
+  const json normalised = ehatune::wire::to_json(s);
   SCOPED_TRACE(normalised.dump());
   const JobSpec back = parse_job_spec(normalised);
   expect_same_spec(s, back);
   const JobSpec from_text = parse_job_spec_text(normalised.dump());
   expect_same_spec(s, from_text);
-  EXPECT_EQ(ehatune::spec::to_json(back), normalised);
-  EXPECT_NO_THROW(ehatune::spec::validate(s));
+  EXPECT_EQ(ehatune::wire::to_json(back), normalised);
+  EXPECT_NO_THROW(ehatune::wire::validate(s));
 }
 
 std::set<std::string> keys_of(const json& object) {
@@ -626,23 +626,23 @@ TEST(JobSpecErrors, NonFiniteValuesBuiltInCode) {
 }
 
 TEST(JobSpecErrors, NestingLimitIsSixtyFourLevels) {
-  EXPECT_NO_THROW((void)ehatune::spec::parse_json_text(nested_arrays(64)));
+  EXPECT_NO_THROW((void)ehatune::wire::parse_json_text(nested_arrays(64)));
   try {
-    (void)ehatune::spec::parse_json_text(nested_arrays(65));
+    (void)ehatune::wire::parse_json_text(nested_arrays(65));
     ADD_FAILURE() << "65 levels accepted";
   } catch (const SpecError& e) {
     EXPECT_EQ(e.path(), "");
   }
   // Past the depth limit the nesting error wins over a number error.
   try {
-    (void)ehatune::spec::parse_json_text("[" + nested_arrays(65) + ", 1e400]");
+    (void)ehatune::wire::parse_json_text("[" + nested_arrays(65) + ", 1e400]");
     ADD_FAILURE() << "accepted";
   } catch (const SpecError& e) {
     EXPECT_EQ(e.path(), "");
     EXPECT_NE(std::string(e.what()).find("nested"), std::string::npos) << e.what();
   }
   // Far too deep: rejected without building (or recursing through) the document.
-  EXPECT_THROW((void)ehatune::spec::parse_json_text(nested_arrays(200000)), SpecError);
+  EXPECT_THROW((void)ehatune::wire::parse_json_text(nested_arrays(200000)), SpecError);
   // A spec 64 levels deep is fine as JSON and fails only on its meaning.
   try {
     (void)parse_job_spec_text(R"({"name": )" + nested_arrays(63) + "}");
@@ -693,10 +693,10 @@ TEST(JobSpecErrors, CustomLimits) {
 }
 
 TEST(JobSpecValidate, SpecsBuiltInCode) {
-  EXPECT_NO_THROW(ehatune::spec::validate(JobSpec{}));
+  EXPECT_NO_THROW(ehatune::wire::validate(JobSpec{}));
   const auto rejects = [](const JobSpec& s, const std::string& path) {
     try {
-      ehatune::spec::validate(s);
+      ehatune::wire::validate(s);
       ADD_FAILURE() << "accepted, expected " << path;
     } catch (const SpecError& e) {
       EXPECT_EQ(e.path(), path) << e.what();
@@ -728,7 +728,7 @@ TEST(JobSpecValidate, SpecsBuiltInCode) {
 // (d) the normalised spec
 
 TEST(JobSpecNormalised, HasEverySectionAndKey) {
-  const json n = ehatune::spec::to_json(JobSpec{});
+  const json n = ehatune::wire::to_json(JobSpec{});
   EXPECT_EQ(keys_of(n), (std::set<std::string>{"name", "plant", "controller", "reference",
                                                "simulation", "objective", "tuner"}));
   std::set<std::string> rig_keys;
@@ -763,7 +763,7 @@ TEST(JobSpecNormalised, HasEverySectionAndKey) {
   EXPECT_TRUE(n["simulation"]["trace_points"].is_number_unsigned());
 
   // Optional sections appear when used.
-  const json sine = ehatune::spec::to_json(
+  const json sine = ehatune::wire::to_json(
       parse_job_spec_text(R"({"plant": {"nominal": {"a": 1}}, "reference": {"type": "sine"}})"));
   EXPECT_EQ(keys_of(sine["plant"]["nominal"]), (std::set<std::string>{"a", "b", "c"}));
   EXPECT_EQ(keys_of(sine["reference"]), (std::set<std::string>{"type", "amplitude", "frequency"}));
@@ -771,7 +771,7 @@ TEST(JobSpecNormalised, HasEverySectionAndKey) {
 
 TEST(JobSpecNormalised, EveryKeyOfTheNormalisedSpecIsAccepted) {
   // The normalised spec is itself a spec: each section alone parses back (no key is write-only).
-  const json n = ehatune::spec::to_json(parse_job_spec_text(
+  const json n = ehatune::wire::to_json(parse_job_spec_text(
       R"({"plant": {"nominal": {"a": 1}}, "tuner": {"log_scale": ["kp"],
           "initial": [{"kp": 5, "ki": 6, "kd": 7}]}})"));
   for (const auto& [section, value] : n.items()) {

@@ -21,10 +21,10 @@
 #include "ehatune/core/pso.hpp"
 #include "ehatune/core/tuning_problem.hpp"
 #include "ehatune/core/ziegler_nichols.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
-#include "ehatune/spec/spec_error.hpp"
-#include "ehatune/spec/swarm_state_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
+#include "ehatune/wire/spec_error.hpp"
+#include "ehatune/wire/swarm_state_json.hpp"
 
 #include "bitwise_equality.hpp"
 
@@ -39,7 +39,7 @@ using ehatune::PsoSettings;
 using ehatune::SearchBox;
 using ehatune::SimStatus;
 using ehatune::SwarmState;
-using ehatune::spec::SpecError;
+using ehatune::wire::SpecError;
 using nlohmann::json;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -52,8 +52,8 @@ std::set<std::string> keys_of(const json& object) {
 
 /// to_json -> text -> parse -> swarm_state_from_json.
 SwarmState through_text(const SwarmState& s) {
-  const std::string text = ehatune::spec::to_json(s).dump();
-  return ehatune::spec::swarm_state_from_json(ehatune::spec::parse_json_text(text));
+  const std::string text = ehatune::wire::to_json(s).dump();
+  return ehatune::wire::swarm_state_from_json(ehatune::wire::parse_json_text(text));
 }
 
 /// A shifted, rotated-ish quadratic with awkward digits, and a "failure" region, so costs and
@@ -95,7 +95,7 @@ TEST(ResultJson, MetricsWithoutStepFieldsAreNull) {
   m.control_effort = 7.0;
   m.chattering = 8.0;
   m.samples = 500;
-  const json j = ehatune::spec::to_json(m);
+  const json j = ehatune::wire::to_json(m);
   EXPECT_EQ(keys_of(j),
             (std::set<std::string>{"rmse", "iae", "ise", "itae", "max_abs_error", "control_effort",
                                    "chattering", "samples", "overshoot_pct", "rise_time",
@@ -112,7 +112,7 @@ TEST(ResultJson, MetricsWithoutStepFieldsAreNull) {
   m.overshoot_pct = 12.5;
   m.rise_time = 0.02;
   m.steady_state_error = -1e-5;  // settling_time still absent: never settled
-  const json s = ehatune::spec::to_json(m);
+  const json s = ehatune::wire::to_json(m);
   EXPECT_EQ(s["overshoot_pct"].get<double>(), 12.5);
   EXPECT_EQ(s["rise_time"].get<double>(), 0.02);
   EXPECT_TRUE(s["settling_time"].is_null());
@@ -123,14 +123,14 @@ TEST(ResultJson, TraceIsColumns) {
   const std::vector<ehatune::TracePoint> trace{{0.0, 0.01, 0.0, 10.0, 0.01},
                                                {0.001, 0.01, 0.002, 9.5, 0.008},
                                                {0.002, 0.01, 0.004, -3.0, 0.006}};
-  const json j = ehatune::spec::trace_to_json(trace);
+  const json j = ehatune::wire::trace_to_json(trace);
   EXPECT_EQ(keys_of(j), (std::set<std::string>{"t", "x_r", "x_p", "u", "e"}));
   EXPECT_EQ(j["t"], (json{0.0, 0.001, 0.002}));
   EXPECT_EQ(j["x_r"], (json{0.01, 0.01, 0.01}));
   EXPECT_EQ(j["x_p"], (json{0.0, 0.002, 0.004}));
   EXPECT_EQ(j["u"], (json{10.0, 9.5, -3.0}));
   EXPECT_EQ(j["e"], (json{0.01, 0.008, 0.006}));
-  const json empty = ehatune::spec::trace_to_json({});
+  const json empty = ehatune::wire::trace_to_json({});
   for (const char* column : {"t", "x_r", "x_p", "u", "e"}) {
     EXPECT_TRUE(empty[column].is_array()) << column;
     EXPECT_TRUE(empty[column].empty()) << column;
@@ -142,7 +142,7 @@ TEST(ResultJson, GainsInBothForms) {
   p.type = ehatune::ControllerType::smc_pid;
   p.gains = {1020.0, 6.8e4, 3.876};
   p.smc = {12.0, 3.0, 0.5};
-  const json j = ehatune::spec::gains_to_json(p);
+  const json j = ehatune::wire::gains_to_json(p);
   EXPECT_EQ(j["controller"], "smc_pid");
   EXPECT_EQ(j["kp"].get<double>(), 1020.0);
   EXPECT_EQ(j["ki"].get<double>(), 6.8e4);
@@ -157,7 +157,7 @@ TEST(ResultJson, GainsInBothForms) {
   // No integral action: ti is infinite, written as null (JSON has no infinity).
   p.type = ehatune::ControllerType::pid;
   p.gains = {800.0, 0.0, 2.0};
-  const json pd = ehatune::spec::gains_to_json(p);
+  const json pd = ehatune::wire::gains_to_json(p);
   EXPECT_EQ(pd["controller"], "pid");
   EXPECT_TRUE(pd["standard"]["ti"].is_null());
   EXPECT_DOUBLE_EQ(pd["standard"]["td"].get<double>(), 2.0 / 800.0);
@@ -165,7 +165,7 @@ TEST(ResultJson, GainsInBothForms) {
 
   // kp = 0 has no standard form.
   p.gains = {0.0, 5.0, 1.0};
-  EXPECT_TRUE(ehatune::spec::gains_to_json(p)["standard"].is_null());
+  EXPECT_TRUE(ehatune::wire::gains_to_json(p)["standard"].is_null());
 }
 
 TEST(ResultJson, IterationReportNamesGbest) {
@@ -183,7 +183,7 @@ TEST(ResultJson, IterationReportNamesGbest) {
   r.mean_cost = std::nullopt;
   r.failed = 30;
   r.diversity = 0.125;
-  const json j = ehatune::spec::to_json(r, mapping);
+  const json j = ehatune::wire::to_json(r, mapping);
   EXPECT_EQ(keys_of(j), (std::set<std::string>{"iteration", "evaluations", "gbest", "gbest_cost",
                                                "gbest_status", "best_cost", "mean_cost", "failed",
                                                "diversity"}));
@@ -202,15 +202,15 @@ TEST(ResultJson, IterationReportNamesGbest) {
 
   r.mean_cost = 0.006;
   r.gbest_status = SimStatus::stroke_limit;
-  const json k = ehatune::spec::to_json(r, mapping);
+  const json k = ehatune::wire::to_json(r, mapping);
   EXPECT_EQ(k["mean_cost"].get<double>(), 0.006);
   EXPECT_EQ(k["gbest_status"], "stroke_limit");
   // candidate_to_json is the same naming.
-  EXPECT_EQ(ehatune::spec::candidate_to_json(mapping, r.gbest_position), j["gbest"]);
+  EXPECT_EQ(ehatune::wire::candidate_to_json(mapping, r.gbest_position), j["gbest"]);
 }
 
 TEST(ResultJson, ZieglerNichols) {
-  const json found = ehatune::spec::to_json(ehatune::ziegler_nichols_rows(1700.0, 0.03));
+  const json found = ehatune::wire::to_json(ehatune::ziegler_nichols_rows(1700.0, 0.03));
   EXPECT_TRUE(found["found"].get<bool>());
   EXPECT_EQ(found["ku"].get<double>(), 1700.0);
   EXPECT_EQ(found["tu"].get<double>(), 0.03);
@@ -226,7 +226,7 @@ TEST(ResultJson, ZieglerNichols) {
   ehatune::ZieglerNicholsResult none;
   none.message = "no sustained oscillation below max_gain";
   none.simulations = 9;
-  const json missing = ehatune::spec::to_json(none);
+  const json missing = ehatune::wire::to_json(none);
   EXPECT_FALSE(missing["found"].get<bool>());
   EXPECT_EQ(missing["message"], none.message);
   EXPECT_EQ(missing["simulations"], 9);
@@ -234,11 +234,11 @@ TEST(ResultJson, ZieglerNichols) {
 }
 
 TEST(ResultJson, SimulationAndTuningOutcomes) {
-  const ehatune::JobSpec spec = ehatune::spec::parse_job_spec_text(
+  const ehatune::JobSpec spec = ehatune::wire::parse_job_spec_text(
       R"({"simulation": {"duration": 0.02, "trace_points": 10},
           "tuner": {"particles": 3, "iterations": 2}})");
   const ehatune::SimulationOutcome sim = ehatune::run_simulation(spec);
-  const json s = ehatune::spec::to_json(sim);
+  const json s = ehatune::wire::to_json(sim);
   EXPECT_EQ(keys_of(s), (std::set<std::string>{"status", "message", "time_reached", "plant_steps",
                                                "gains", "cost", "metrics", "trace"}));
   EXPECT_EQ(s["status"], "ok");
@@ -251,7 +251,7 @@ TEST(ResultJson, SimulationAndTuningOutcomes) {
   ehatune::TuningControl control;
   control.threads = 1;
   const ehatune::TuningOutcome tuned = ehatune::run_tuning(spec, control);
-  const json t = ehatune::spec::to_json(tuned, spec);
+  const json t = ehatune::wire::to_json(tuned, spec);
   for (const char* key :
        {"method", "stop_reason", "gains", "cost", "status", "message", "metrics", "trace",
         "history", "evaluations", "elapsed_seconds", "iterations", "gbest_cost", "gbest_status"}) {
@@ -277,7 +277,7 @@ TEST(SwarmStateJson, InitialStateWithInfiniteCostsRoundTrips) {
   const SwarmState s = swarm.initial_state();
   ASSERT_EQ(s.iteration, 0U);
   ASSERT_TRUE(std::isinf(s.pbest_costs[0]));
-  const json j = ehatune::spec::to_json(s);
+  const json j = ehatune::wire::to_json(s);
   // +inf has no JSON form: null, and back to +inf.
   for (const json& c : j["pbest_costs"]) EXPECT_TRUE(c.is_null());
   EXPECT_TRUE(j["gbest_cost"].is_null());
@@ -321,7 +321,7 @@ TEST(SwarmStateJson, EveryIterationRoundTripsAndResumesBitIdentically) {
   std::vector<SwarmState> states;
   ehatune::PsoRunControl control;
   control.observer = [&](const ehatune::IterationReport&, const SwarmState& s) {
-    checkpoints.push_back(ehatune::spec::to_json(s).dump());
+    checkpoints.push_back(ehatune::wire::to_json(s).dump());
     states.push_back(s);
   };
   const ehatune::PsoResult full = swarm.run(problem, evaluator, control);
@@ -334,7 +334,7 @@ TEST(SwarmStateJson, EveryIterationRoundTripsAndResumesBitIdentically) {
   for (std::size_t k = 0; k < checkpoints.size(); ++k) {
     SCOPED_TRACE("after iteration " + std::to_string(k + 1));
     const SwarmState restored =
-        ehatune::spec::swarm_state_from_json(ehatune::spec::parse_json_text(checkpoints[k]));
+        ehatune::wire::swarm_state_from_json(ehatune::wire::parse_json_text(checkpoints[k]));
     expect_same_state(states[k], restored);
   }
 
@@ -343,8 +343,8 @@ TEST(SwarmStateJson, EveryIterationRoundTripsAndResumesBitIdentically) {
     SCOPED_TRACE("resumed after iteration " + std::to_string(at));
     ehatune::PsoRunControl resume;
     resume.resume = at == 0 ? through_text(swarm.initial_state())
-                            : ehatune::spec::swarm_state_from_json(
-                                  ehatune::spec::parse_json_text(checkpoints[at - 1]));
+                            : ehatune::wire::swarm_state_from_json(
+                                  ehatune::wire::parse_json_text(checkpoints[at - 1]));
     const ehatune::PsoResult rest = swarm.run(problem, evaluator, resume);
     expect_same_state(full.state, rest.state);
     ASSERT_EQ(rest.history.size(), 12U - at);
@@ -361,20 +361,20 @@ TEST(SwarmStateJson, EveryIterationRoundTripsAndResumesBitIdentically) {
 }
 
 TEST(SwarmStateJson, TuningJobResumesFromJsonBitIdentically) {
-  const ehatune::JobSpec spec = ehatune::spec::parse_job_spec_text(
+  const ehatune::JobSpec spec = ehatune::wire::parse_job_spec_text(
       R"({"simulation": {"duration": 0.02, "trace_points": 0},
           "tuner": {"particles": 4, "iterations": 4, "log_scale": ["kp"], "seed": 99}})");
   std::string checkpoint;
   ehatune::TuningControl control;
   control.threads = 2;
   control.on_iteration = [&](const ehatune::IterationReport& r, const SwarmState& s) {
-    if (r.iteration == 2) checkpoint = ehatune::spec::to_json(s).dump();
+    if (r.iteration == 2) checkpoint = ehatune::wire::to_json(s).dump();
   };
   const ehatune::TuningOutcome full = ehatune::run_tuning(spec, control);
   ASSERT_FALSE(checkpoint.empty());
   ehatune::TuningControl resume;
   resume.threads = 1;
-  resume.resume = ehatune::spec::swarm_state_from_json(ehatune::spec::parse_json_text(checkpoint));
+  resume.resume = ehatune::wire::swarm_state_from_json(ehatune::wire::parse_json_text(checkpoint));
   const ehatune::TuningOutcome rest = ehatune::run_tuning(spec, resume);
   ASSERT_TRUE(full.swarm && rest.swarm);
   expect_same_state(*full.swarm, *rest.swarm);
@@ -385,8 +385,8 @@ TEST(SwarmStateJson, TuningJobResumesFromJsonBitIdentically) {
 
 TEST(SwarmStateJson, MalformedDocumentsNameTheirPath) {
   const ParticleSwarm swarm(test_settings(), test_box());
-  const json good = ehatune::spec::to_json(swarm.initial_state());
-  ASSERT_NO_THROW((void)ehatune::spec::swarm_state_from_json(good));
+  const json good = ehatune::wire::to_json(swarm.initial_state());
+  ASSERT_NO_THROW((void)ehatune::wire::swarm_state_from_json(good));
 
   struct Case {
     std::string name;
@@ -431,7 +431,7 @@ TEST(SwarmStateJson, MalformedDocumentsNameTheirPath) {
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
     try {
-      (void)ehatune::spec::swarm_state_from_json(c.document);
+      (void)ehatune::wire::swarm_state_from_json(c.document);
       ADD_FAILURE() << "accepted";
     } catch (const SpecError& e) {
       EXPECT_EQ(e.code(), c.code);
@@ -442,7 +442,7 @@ TEST(SwarmStateJson, MalformedDocumentsNameTheirPath) {
   }
   // Text beyond the range of a double.
   try {
-    (void)ehatune::spec::parse_json_text(R"({"positions": [1, 1e400]})");
+    (void)ehatune::wire::parse_json_text(R"({"positions": [1, 1e400]})");
     ADD_FAILURE() << "accepted";
   } catch (const SpecError& e) {
     EXPECT_EQ(e.path(), "/positions/1");

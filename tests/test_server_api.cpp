@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <mutex>
 
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 #include "server_test_support.hpp"
 
 namespace ehatune::test {
@@ -268,8 +268,8 @@ TEST(ServerApi, SubmitAnswers201WithLocationLinksAndTheNormalisedSpec) {
   EXPECT_EQ(job.at("links").at("result"),
             "/v1/jobs/" + job.at("id").get<std::string>() + "/result");
   // Every default filled in.
-  const JobSpec parsed = spec::parse_job_spec(job.at("spec"));
-  EXPECT_EQ(job.at("spec"), spec::to_json(parsed));
+  const JobSpec parsed = wire::parse_job_spec(job.at("spec"));
+  EXPECT_EQ(job.at("spec"), wire::to_json(parsed));
   EXPECT_EQ(job.at("spec").at("tuner").at("w_max"), 0.9);
   EXPECT_EQ(job.at("spec").at("plant").at("Ps"), 10e6);
 
@@ -375,14 +375,14 @@ TEST(ServerApi, SimulateAndZieglerNicholsAnswerSynchronouslyWithinTheBudget) {
   ASSERT_TRUE(sim);
   EXPECT_EQ(sim->status, 200);
   // What `ehatune simulate` prints for the same spec.
-  EXPECT_EQ(json::parse(sim->body), spec::to_json(run_simulation(spec::parse_job_spec_text(body))));
+  EXPECT_EQ(json::parse(sim->body), wire::to_json(run_simulation(wire::parse_job_spec_text(body))));
 
   const auto zn = post_json(client, "/v1/ziegler-nichols", "{}");
   ASSERT_TRUE(zn);
   EXPECT_EQ(zn->status, 200);
   const json z = json::parse(zn->body);
   EXPECT_TRUE(z.at("found").get<bool>());
-  EXPECT_EQ(z, spec::to_json(run_ziegler_nichols(JobSpec{})));
+  EXPECT_EQ(z, wire::to_json(run_ziegler_nichols(JobSpec{})));
 
   const auto big = post_json(client, "/v1/simulate", R"({"simulation": {"duration": 60}})");
   ASSERT_TRUE(big);

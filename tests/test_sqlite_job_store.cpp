@@ -292,7 +292,7 @@ TEST(SqliteJobStore, RewindReturnsTheLastCheckpointAndDropsTheHistoryAfterIt) {
   const server::ResumePoint p = store->rewind(id);
   ASSERT_TRUE(p.swarm);
   EXPECT_EQ(p.swarm->iteration, 6u);
-  EXPECT_EQ(spec::to_json(*p.swarm), spec::to_json(run[5].swarm));  // exact
+  EXPECT_EQ(wire::to_json(*p.swarm), wire::to_json(run[5].swarm));  // exact
   ASSERT_EQ(p.history.size(), 6u);
   for (std::size_t i = 0; i < 6; ++i) EXPECT_EQ(p.history[i], run[i].update.entry);
   const auto job = *store->find(id);
@@ -523,7 +523,7 @@ TEST(SqliteJobStore, AnUpgradeFromSchemaOneKeepsAJobInFlightResumable) {
   ASSERT_EQ(store->unfinished().size(), 1u);
   const server::ResumePoint p = store->rewind("job-1");
   ASSERT_TRUE(p.swarm);
-  EXPECT_EQ(spec::to_json(*p.swarm), spec::to_json(run[2].swarm));  // exact
+  EXPECT_EQ(wire::to_json(*p.swarm), wire::to_json(run[2].swarm));  // exact
   EXPECT_EQ(p.history.size(), 3u);
   EXPECT_EQ(p.elapsed_seconds, 0.0);  // not known before schema 2
 }

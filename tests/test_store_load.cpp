@@ -87,7 +87,7 @@ TEST(StoreLoad, TwoHundredJobsOverAWindowAllSucceedAndSurviveARestart) {
       json result = body_of(client.Get(("/v1/jobs/" + ids[i] + "/result").c_str()));
       results[ids[i]] = result;
       result.erase("elapsed_seconds");
-      EXPECT_EQ(result, reference_result(spec::parse_job_spec(load_spec(i)))) << ids[i];
+      EXPECT_EQ(result, reference_result(wire::parse_job_spec(load_spec(i)))) << ids[i];
     }
     std::cout << "  " << kJobs << " jobs submitted over "
               << std::chrono::duration<double>(submitted - start).count() << " s, all succeeded "

@@ -232,7 +232,7 @@ TEST(StoreOutage, OverHttpReadyzMetricsAndTheJobTellOfItAndNewJobsGet503) {
   options.store = std::move(store);
   TestServer server(test_config(), std::move(options));
   auto client = server.client();
-  const std::string id = submit(client, spec::to_json(spec));
+  const std::string id = submit(client, wire::to_json(spec));
 
   const json parked = wait_for_job(
       client, id, [](const json& j) { return j.contains("waiting_for_store") || is_finished(j); });

@@ -5,7 +5,7 @@
 #include <ostream>
 
 #include "commands.hpp"
-#include "ehatune/spec/spec_error.hpp"
+#include "ehatune/wire/spec_error.hpp"
 
 namespace ehatune::cli {
 
@@ -76,7 +76,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   } catch (const UsageError& e) {
     err << "ehatune " << args[0] << ": " << e.what() << "\n";
     return kExitBadUsage;
-  } catch (const spec::SpecError& e) {
+  } catch (const wire::SpecError& e) {
     err << "ehatune " << args[0] << ": bad spec: " << e.what() << "\n";
     return kExitBadUsage;
   } catch (const std::invalid_argument& e) {

@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <ostream>
 
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 
 namespace ehatune::cli {
 
@@ -23,7 +23,7 @@ std::string pad(std::string s, std::size_t width) {
 
 nlohmann::json row_json(const PaperReportRow& row) {
   const ControllerParams& c = row.controller;
-  nlohmann::json j = spec::to_json(row.metrics);
+  nlohmann::json j = wire::to_json(row.metrics);
   j["name"] = row.name;
   j["controller"] = to_string(c.type);
   j["kp"] = c.gains.kp;

@@ -6,7 +6,7 @@
 
 #include "commands.hpp"
 #include "ehatune/cli/command_line.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
 #include "remote.hpp"
 #include "remote_tables.hpp"
 #include "spec_input.hpp"
@@ -49,7 +49,7 @@ std::string gains_text(const json& gains) {
 
 /// The spec document of SPEC.json (`-`: stdin), as JSON; the service validates it.
 json read_spec_document(const std::string& path) {
-  return spec::parse_json_text(read_text(path));
+  return wire::parse_json_text(read_text(path));
 }
 
 void print_json(const json& j, std::ostream& out) {

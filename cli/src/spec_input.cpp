@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "arguments.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
 
 namespace ehatune::cli {
 
@@ -22,7 +22,7 @@ std::string read_text(const std::string& path) {
 }
 
 JobSpec read_spec(const std::string& path) {
-  return spec::parse_job_spec_text(read_text(path));
+  return wire::parse_job_spec_text(read_text(path));
 }
 
 }  // namespace ehatune::cli

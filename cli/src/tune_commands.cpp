@@ -3,8 +3,8 @@
 
 #include "commands.hpp"
 #include "ehatune/cli/command_line.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 #include "remote.hpp"
 #include "remote_tables.hpp"
 #include "spec_input.hpp"
@@ -17,7 +17,7 @@ int simulate_command(const std::vector<std::string>& args, std::ostream& out, st
   if (wants_service(a)) return remote_simulate(a, out, err);
   const JobSpec spec = read_spec(a.positional()[0]);
   const SimulationOutcome outcome = run_simulation(spec);
-  const nlohmann::json j = spec::to_json(outcome);
+  const nlohmann::json j = wire::to_json(outcome);
   if (a.option("output") && output_format(a, out) == OutputFormat::table) {
     print_simulation_table(client::simulation_from_json(j), out);
   } else {
@@ -39,8 +39,8 @@ int tune_command(const std::vector<std::string>& args, std::ostream& out, std::o
     };
   }
   const TuningOutcome outcome = run_tuning(spec, control);
-  nlohmann::json result = spec::to_json(outcome, spec);
-  result["spec"] = spec::to_json(spec);
+  nlohmann::json result = wire::to_json(outcome, spec);
+  result["spec"] = wire::to_json(spec);
   out << result.dump(2) << "\n";
   return outcome.best.result.status == SimStatus::ok ? kExitOk : kExitJobFailed;
 }
@@ -49,7 +49,7 @@ int spec_command(const std::vector<std::string>& args, std::ostream& out, std::o
   const Arguments a(args, {}, {});
   if (a.positional().size() > 1) throw UsageError("expected at most one SPEC.json");
   const JobSpec spec = a.positional().empty() ? JobSpec{} : read_spec(a.positional()[0]);
-  out << spec::to_json(spec).dump(2) << "\n";
+  out << wire::to_json(spec).dump(2) << "\n";
   return kExitOk;
 }
 

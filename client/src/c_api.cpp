@@ -9,7 +9,7 @@
 
 #include "ehatune/client/client.hpp"
 #include "ehatune/client/ehatune_client.h"
-#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
 
 using ehatune::client::Client;
 using ehatune::client::ClientError;
@@ -108,9 +108,9 @@ bool parse_input(const char* text, const char* what, json& into, char** out, int
     return false;
   }
   try {
-    into = ehatune::spec::parse_json_text(text);
+    into = ehatune::wire::parse_json_text(text);
     return true;
-  } catch (const ehatune::spec::SpecError& e) {
+  } catch (const ehatune::wire::SpecError& e) {
     status = fail(out, EHATUNE_ERR_INVALID_ARGUMENT, e.code(), std::string(what) + ": " + e.what(),
                   e.path());
     return false;
@@ -173,7 +173,7 @@ int ehatune_client_create(const char* url, const char* options_json, ehatune_cli
   try {
     ClientOptions options;
     if (options_json != nullptr) {
-      const json o = ehatune::spec::parse_json_text(options_json);
+      const json o = ehatune::wire::parse_json_text(options_json);
       if (!o.is_object()) return EHATUNE_ERR_INVALID_ARGUMENT;
       for (const auto& item : o.items()) {
         const std::string& key = item.key();

@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "ehatune/client/sse.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
 // After Eigen (through the core headers): httplib.h brings <resolv.h>, whose `_res` macro
 // breaks Eigen.
 #include <httplib.h>
@@ -451,7 +451,7 @@ const ClientOptions& Client::options() const {
 // jobs
 
 Result<JobInfo> Client::submit(const JobSpec& spec, const SubmitOptions& options) const {
-  return submit(spec::to_json(spec), options);
+  return submit(wire::to_json(spec), options);
 }
 
 Result<JobInfo> Client::submit(const json& spec, const SubmitOptions& options) const {
@@ -494,7 +494,7 @@ Result<JobInfo> Client::cancel(const std::string& id) const {
 // synchronous runs
 
 Result<SimulationResult> Client::simulate(const JobSpec& spec) const {
-  return simulate(spec::to_json(spec));
+  return simulate(wire::to_json(spec));
 }
 
 Result<SimulationResult> Client::simulate(const json& spec) const {
@@ -503,7 +503,7 @@ Result<SimulationResult> Client::simulate(const json& spec) const {
 }
 
 Result<ZieglerNicholsResult> Client::ziegler_nichols(const JobSpec& spec) const {
-  return ziegler_nichols(spec::to_json(spec));
+  return ziegler_nichols(wire::to_json(spec));
 }
 
 Result<ZieglerNicholsResult> Client::ziegler_nichols(const json& spec) const {

@@ -7,8 +7,8 @@
 
 #include "ehatune/server/openapi.hpp"
 #include "ehatune/server/routes.hpp"
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 #include "job_json.hpp"
 
 namespace ehatune::server::detail {
@@ -242,7 +242,7 @@ void Api::create_job(const httplib::Request& req, httplib::Response& res,
   only_params(req, {});
   const std::string body = json_body(req, res, reader);
   const std::string key = idempotency_key(req);
-  const JobSpec spec = spec::parse_job_spec_text(body, c_.config->limits);
+  const JobSpec spec = wire::parse_job_spec_text(body, c_.config->limits);
   try {
     const SubmitResult r = c_.jobs->submit(spec, key);
     res.set_header("Location", "/v1/jobs/" + r.job.id);
@@ -431,7 +431,7 @@ void Api::job_events(const httplib::Request& req, httplib::Response& res) {
 void Api::simulate(const httplib::Request& req, httplib::Response& res,
                    const httplib::ContentReader& reader) {
   only_params(req, {});
-  const JobSpec spec = spec::parse_job_spec_text(json_body(req, res, reader), c_.config->limits);
+  const JobSpec spec = wire::parse_job_spec_text(json_body(req, res, reader), c_.config->limits);
   check_sync_budget(plant_steps_per_simulation(spec), c_.config->sync_max_plant_steps,
                     "the simulation");
   const CancelToken cancel = c_.sync_cancel;
@@ -439,14 +439,14 @@ void Api::simulate(const httplib::Request& req, httplib::Response& res,
   send_json(res, 200, run_sync([spec, cancel, steps] {
               const SimulationOutcome outcome = run_simulation(spec, cancel);
               *steps += outcome.result.plant_steps;
-              return spec::to_json(outcome);  // what `ehatune simulate` prints
+              return wire::to_json(outcome);  // what `ehatune simulate` prints
             }));
 }
 
 void Api::ziegler_nichols(const httplib::Request& req, httplib::Response& res,
                           const httplib::ContentReader& reader) {
   only_params(req, {});
-  const JobSpec spec = spec::parse_job_spec_text(json_body(req, res, reader), c_.config->limits);
+  const JobSpec spec = wire::parse_job_spec_text(json_body(req, res, reader), c_.config->limits);
   // Bracketing and bisection take at most 64 runs (plant_steps_per_job of a ZN job).
   JobSpec zn = spec;
   zn.tuner.method = TuningMethod::ziegler_nichols;
@@ -456,7 +456,7 @@ void Api::ziegler_nichols(const httplib::Request& req, httplib::Response& res,
   send_json(res, 200, run_sync([spec, steps] {
               const ZieglerNicholsResult zn_result = run_ziegler_nichols(spec);
               *steps += zn_result.plant_steps;
-              return spec::to_json(zn_result);
+              return wire::to_json(zn_result);
             }));
 }
 

@@ -1,6 +1,6 @@
 #pragma once
 // The HTTP handlers: each reads and checks its request, calls the job manager or the synchronous
-// runner, and writes JSON. They throw ApiError or spec::SpecError for bad requests; the service
+// runner, and writes JSON. They throw ApiError or wire::SpecError for bad requests; the service
 // turns those (and anything unexpected) into the JSON error shape.
 
 #include <atomic>

@@ -10,8 +10,8 @@
 #include <set>
 #include <thread>
 
-#include "ehatune/spec/job_spec_json.hpp"
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 
 namespace ehatune::server {
 
@@ -38,7 +38,7 @@ std::size_t iteration_budget(const JobSpec& spec) {
 
 JobBest best_of(const SimulationOutcome& o) {
   return JobBest{o.evaluation.cost, std::string(to_string(o.result.status)),
-                 spec::gains_to_json(o.controller)};
+                 wire::gains_to_json(o.controller)};
 }
 
 }  // namespace
@@ -198,10 +198,10 @@ struct JobManager::Impl {
       if (job.cancel_on_start) token.cancel();
       control.on_iteration = [&](const IterationReport& r, const SwarmState& swarm) {
         IterationUpdate u;
-        u.entry = spec::to_json(r, mapping);
+        u.entry = wire::to_json(r, mapping);
         u.progress = JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
         u.best = JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
-                         spec::gains_to_json(mapping.apply(base, r.gbest_position))};
+                         wire::gains_to_json(mapping.apply(base, r.gbest_position))};
         u.elapsed_seconds =
             job.elapsed_before +
             std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
@@ -222,12 +222,12 @@ struct JobManager::Impl {
       }
       count(0, t.best.result.plant_steps);  // the final run of the best gains
 
-      nlohmann::json result = spec::to_json(t, spec);
+      nlohmann::json result = wire::to_json(t, spec);
       if (job.resume) {
         // run_tuning reports the iterations of this run; the result has the whole history.
         nlohmann::json history = nlohmann::json::array();
         for (const nlohmann::json& e : job.history) history.push_back(e);
-        for (const IterationReport& r : t.history) history.push_back(spec::to_json(r, mapping));
+        for (const IterationReport& r : t.history) history.push_back(wire::to_json(r, mapping));
         result["history"] = std::move(history);
       }
       result["spec"] = job.normalised;  // exactly what `ehatune tune` prints
@@ -271,7 +271,7 @@ struct JobManager::Impl {
     for (const JobSummary& j : jobs) {
       JobSpec spec;
       try {
-        spec = spec::parse_job_spec(j.spec);
+        spec = wire::parse_job_spec(j.spec);
       } catch (const std::exception& e) {
         JobOutcome out;
         out.status = JobStatus::failed;
@@ -334,7 +334,7 @@ JobManager::~JobManager() {
 }
 
 SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempotency_key) {
-  nlohmann::json normalised = spec::to_json(spec);
+  nlohmann::json normalised = wire::to_json(spec);
   std::string fingerprint = normalised.dump();
   SubmitResult out;
   {

@@ -14,7 +14,7 @@
 #include "ehatune/server/http_metrics.hpp"
 #include "ehatune/server/routes.hpp"
 #include "ehatune/server/sync_runner.hpp"
-#include "ehatune/spec/spec_error.hpp"
+#include "ehatune/wire/spec_error.hpp"
 // After Eigen: httplib.h brings <resolv.h>, whose `_res` macro breaks Eigen.
 #include <httplib.h>
 
@@ -213,7 +213,7 @@ struct Service::Impl {
         handler(req, res, reader...);
       } catch (const ApiError& e) {
         detail::send_error(res, e);
-      } catch (const spec::SpecError& e) {
+      } catch (const wire::SpecError& e) {
         detail::send_error(res, ApiError(400, e.code(), e.what(), e.path()));
       } catch (const StoreError& e) {
         // The job database cannot do it (full, read-only, corrupt, busy): nothing was changed.

@@ -21,7 +21,7 @@
 #include <thread>
 #include <type_traits>
 
-#include "ehatune/spec/swarm_state_json.hpp"
+#include "ehatune/wire/swarm_state_json.hpp"
 #include "sqlite.hpp"
 #include "sqlite_schema.hpp"
 
@@ -371,7 +371,7 @@ class SqliteJobStore final : public JobStore {
       q->bind(1, seq);
       if (q->step()) {
         try {
-          SwarmState s = spec::swarm_state_from_json(json::parse(q->text(2)));
+          SwarmState s = wire::swarm_state_from_json(json::parse(q->text(2)));
           if (s.iteration == to_size(q->integer(0))) {
             evaluations = to_size(q->integer(1));
             point.elapsed_seconds = q->real(6);
@@ -626,7 +626,7 @@ class SqliteJobStore final : public JobStore {
     q->bind(1, seq)
         .bind(2, to_int(swarm.iteration))
         .bind(3, to_int(swarm.evaluations))
-        .bind(4, std::string_view(dump(spec::to_json(swarm))));
+        .bind(4, std::string_view(dump(wire::to_json(swarm))));
     bind_best(*q, 5, best);
     q->bind(8, to_ns(std::chrono::system_clock::now())).bind(9, run_seconds).run();
   }

@@ -102,7 +102,7 @@ class Client {
   [[nodiscard]] const ClientOptions& options() const;
 
   // --- jobs ------------------------------------------------------------------------------------
-  /// `POST /v1/jobs` with the normalised spec (spec::to_json): the new job (or, for a reused
+  /// `POST /v1/jobs` with the normalised spec (wire::to_json): the new job (or, for a reused
   /// Idempotency-Key, the existing one). A bad spec is an `http` 400 error naming its path.
   Result<JobInfo> submit(const JobSpec& spec, const SubmitOptions& options = {}) const;
   /// The same with a spec document as it is (e.g. read from a file); the server validates it.

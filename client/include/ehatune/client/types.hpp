@@ -2,7 +2,7 @@
 /// @file types.hpp
 /// The service's JSON documents (README.md "HTTP API") as typed values. Numbers, gains and metrics
 /// are the engine's own types (ehatune::Metrics, PidGains, ZieglerNicholsResult), read from the
-/// JSON that ehatune::spec writes; each value also keeps the server's document in `raw`, so nothing
+/// JSON that ehatune::wire writes; each value also keeps the server's document in `raw`, so nothing
 /// the server sends is lost.
 ///
 /// The parse functions throw ProtocolError when a document is not what the API describes; the
@@ -53,7 +53,7 @@ struct JobProgressInfo {
   std::optional<double> eta_seconds;      ///< server's estimate; 0 once finished
 };
 
-/// Gains of a controller as the service writes them (spec::gains_to_json).
+/// Gains of a controller as the service writes them (wire::gains_to_json).
 struct ControllerGains {
   ControllerType controller = ControllerType::smc_pid;
   PidGains parallel{};                    ///< kp, ki, kd
@@ -162,7 +162,7 @@ struct TuningResult {
 [[nodiscard]] SimStatus sim_status_from_json(const nlohmann::json& j);
 [[nodiscard]] SimulationResult simulation_from_json(const nlohmann::json& j);
 [[nodiscard]] TuningResult tuning_result_from_json(const nlohmann::json& j);
-/// `POST /v1/ziegler-nichols` (spec::to_json(ZieglerNicholsResult)); `message` when not found.
+/// `POST /v1/ziegler-nichols` (wire::to_json(ZieglerNicholsResult)); `message` when not found.
 [[nodiscard]] ZieglerNicholsResult ziegler_nichols_from_json(const nlohmann::json& j);
 
 }  // namespace ehatune::client

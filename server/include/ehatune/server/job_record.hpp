@@ -48,7 +48,7 @@ struct JobProgress {
 struct JobBest {
   double cost = 0.0;     ///< objective value of the best candidate
   std::string status;    ///< SimStatus of its simulation ("ok", "diverged", ...)
-  nlohmann::json gains;  ///< spec::gains_to_json: parallel and standard form, SMC settings
+  nlohmann::json gains;  ///< wire::gains_to_json: parallel and standard form, SMC settings
 };
 
 /// Everything about a job except its history and result, which can be large.
@@ -85,7 +85,7 @@ struct NewJob {
 
 /// One finished iteration as the store records it.
 struct IterationUpdate {
-  nlohmann::json entry;  ///< spec::to_json(IterationReport, mapping): one history entry
+  nlohmann::json entry;  ///< wire::to_json(IterationReport, mapping): one history entry
   JobProgress progress;
   JobBest best;
   double elapsed_seconds = 0.0;  ///< the job's running time up to here, over all its runs

@@ -1,11 +1,11 @@
-#include "ehatune/spec/swarm_state_json.hpp"
+#include "ehatune/wire/swarm_state_json.hpp"
 
 #include <cmath>
 #include <limits>
 
 #include "json_reader.hpp"
 
-namespace ehatune::spec {
+namespace ehatune::wire {
 
 using detail::fail;
 using detail::ObjectReader;
@@ -121,4 +121,4 @@ SwarmState swarm_state_from_json(const json& document) {
   return s;
 }
 
-}  // namespace ehatune::spec
+}  // namespace ehatune::wire

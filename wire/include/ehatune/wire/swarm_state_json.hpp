@@ -7,10 +7,10 @@
 
 #include "ehatune/core/pso.hpp"
 
-namespace ehatune::spec {
+namespace ehatune::wire {
 
 [[nodiscard]] nlohmann::json to_json(const SwarmState& state);
 /// Throws SpecError (path inside the document) when the document is not a swarm state.
 [[nodiscard]] SwarmState swarm_state_from_json(const nlohmann::json& document);
 
-}  // namespace ehatune::spec
+}  // namespace ehatune::wire

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace ehatune::spec {
+namespace ehatune::wire {
 
 /// A rejected spec. `path()` is a JSON pointer ("/tuner/bounds/kp"; "" for the document root),
 /// `code()` a stable machine-readable reason ("unknown_key", "wrong_type", "out_of_range",
@@ -23,4 +23,4 @@ class SpecError : public std::runtime_error {
   std::string path_;
 };
 
-}  // namespace ehatune::spec
+}  // namespace ehatune::wire

@@ -9,9 +9,9 @@
 #include <set>
 #include <string>
 
-#include "ehatune/spec/spec_error.hpp"
+#include "ehatune/wire/spec_error.hpp"
 
-namespace ehatune::spec::detail {
+namespace ehatune::wire::detail {
 
 using nlohmann::json;
 
@@ -152,4 +152,4 @@ class ObjectReader {
   std::set<std::string> known_;
 };
 
-}  // namespace ehatune::spec::detail
+}  // namespace ehatune::wire::detail

@@ -9,9 +9,9 @@
 #include <string_view>
 
 #include "ehatune/core/job.hpp"
-#include "ehatune/spec/spec_error.hpp"
+#include "ehatune/wire/spec_error.hpp"
 
-namespace ehatune::spec {
+namespace ehatune::wire {
 
 /// Parses and validates a spec document. Throws SpecError.
 [[nodiscard]] JobSpec parse_job_spec(const nlohmann::json& document, const JobLimits& limits = {});
@@ -29,4 +29,4 @@ namespace ehatune::spec {
 /// Checks a spec built in code against the same rules (throws SpecError).
 void validate(const JobSpec& spec, const JobLimits& limits = {});
 
-}  // namespace ehatune::spec
+}  // namespace ehatune::wire

@@ -6,7 +6,7 @@
 
 #include "ehatune/core/job.hpp"
 
-namespace ehatune::spec {
+namespace ehatune::wire {
 
 [[nodiscard]] nlohmann::json to_json(const Metrics& metrics);
 /// Trace as columns: {"t": [...], "x_r": [...], "x_p": [...], "u": [...], "e": [...]}.
@@ -26,4 +26,4 @@ namespace ehatune::spec {
 /// reason, elapsed seconds (and the ZN experiment for that method).
 [[nodiscard]] nlohmann::json to_json(const TuningOutcome& outcome, const JobSpec& spec);
 
-}  // namespace ehatune::spec
+}  // namespace ehatune::wire

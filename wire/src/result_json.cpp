@@ -1,8 +1,8 @@
-#include "ehatune/spec/result_json.hpp"
+#include "ehatune/wire/result_json.hpp"
 
 #include <cmath>
 
-namespace ehatune::spec {
+namespace ehatune::wire {
 
 using nlohmann::json;
 
@@ -149,4 +149,4 @@ json to_json(const TuningOutcome& o, const JobSpec& spec) {
   return out;
 }
 
-}  // namespace ehatune::spec
+}  // namespace ehatune::wire

@@ -1,4 +1,4 @@
-#include "ehatune/spec/job_spec_json.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
 
 #include <algorithm>
 #include <array>
@@ -9,7 +9,7 @@
 
 #include "json_reader.hpp"
 
-namespace ehatune::spec {
+namespace ehatune::wire {
 
 using detail::as_number;
 using detail::fail;
@@ -710,4 +710,4 @@ json to_json(const JobSpec& s) {
   };
 }
 
-}  // namespace ehatune::spec
+}  // namespace ehatune::wire
