@@ -96,7 +96,7 @@ TEST_F(CliTest, SimulateSmallSpec) {
   EXPECT_TRUE(std::isfinite(cost));
   EXPECT_GT(cost, 0.0);
   EXPECT_EQ(cost, out["metrics"]["rmse"].get<double>());
-  EXPECT_TRUE(out["metrics"]["overshoot_pct"].is_number());  // step reference
+  EXPECT_TRUE(out["metrics"]["overshoot"].is_number());  // step reference
   EXPECT_GT(out["trace"]["t"].size(), 0U);
   EXPECT_LE(out["trace"]["t"].size(), 20U);
   EXPECT_EQ(out["trace"]["t"].size(), out["trace"]["x_p"].size());

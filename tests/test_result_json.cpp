@@ -98,13 +98,13 @@ TEST(ResultJson, MetricsWithoutStepFieldsAreNull) {
   const json j = ehatune::wire::to_json(m);
   EXPECT_EQ(keys_of(j),
             (std::set<std::string>{"rmse", "iae", "ise", "itae", "max_abs_error", "control_effort",
-                                   "chattering", "samples", "overshoot_pct", "rise_time",
+                                   "chattering", "samples", "overshoot", "rise_time",
                                    "settling_time", "steady_state_error"}));
   EXPECT_EQ(j["rmse"].get<double>(), 0.25);
   EXPECT_EQ(j["iae"].get<double>(), 1.0 / 3.0);
   EXPECT_EQ(j["samples"].get<std::size_t>(), 500U);
   EXPECT_TRUE(j["samples"].is_number_unsigned());
-  EXPECT_TRUE(j["overshoot_pct"].is_null());
+  EXPECT_TRUE(j["overshoot"].is_null());
   EXPECT_TRUE(j["rise_time"].is_null());
   EXPECT_TRUE(j["settling_time"].is_null());
   EXPECT_TRUE(j["steady_state_error"].is_null());
@@ -113,7 +113,7 @@ TEST(ResultJson, MetricsWithoutStepFieldsAreNull) {
   m.rise_time = 0.02;
   m.steady_state_error = -1e-5;  // settling_time still absent: never settled
   const json s = ehatune::wire::to_json(m);
-  EXPECT_EQ(s["overshoot_pct"].get<double>(), 12.5);
+  EXPECT_EQ(s["overshoot"].get<double>(), 12.5);
   EXPECT_EQ(s["rise_time"].get<double>(), 0.02);
   EXPECT_TRUE(s["settling_time"].is_null());
   EXPECT_EQ(s["steady_state_error"].get<double>(), -1e-5);

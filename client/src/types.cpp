@@ -267,7 +267,7 @@ Metrics metrics_from_json(const json& j) {
     m.control_effort = number(j, "control_effort", "");
     m.chattering = number(j, "chattering", "");
     m.samples = count(j, "samples", "");
-    m.overshoot_pct = optional_number(j, "overshoot_pct", "");
+    m.overshoot_pct = optional_number(j, "overshoot", "");
     m.rise_time = optional_number(j, "rise_time", "");
     m.settling_time = optional_number(j, "settling_time", "");
     m.steady_state_error = optional_number(j, "steady_state_error", "");

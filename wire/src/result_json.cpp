@@ -26,7 +26,7 @@ json to_json(const Metrics& m) {
       {"control_effort", m.control_effort},
       {"chattering", m.chattering},
       {"samples", m.samples},
-      {"overshoot_pct", optional_number(m.overshoot_pct)},
+      {"overshoot", optional_number(m.overshoot_pct)},
       {"rise_time", optional_number(m.rise_time)},
       {"settling_time", optional_number(m.settling_time)},
       {"steady_state_error", optional_number(m.steady_state_error)},
