@@ -9,14 +9,14 @@ EHATUNE_BUILD="${EHATUNE_BUILD:-$EHATUNE_ROOT/build}"
 EHATUNE_PACKAGES=(
   build-essential cmake pkg-config curl ca-certificates
   libeigen3-dev libtbb-dev nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev
 )
 # What only the tests need besides: systemd-analyze verifies deploy/ehatune.service, script(1)
 # gives the CLI tests a pseudo-terminal.
 EHATUNE_TEST_PACKAGES=(systemd bsdutils)
 # What the installed `ehatune` needs at run time (the Dockerfile's runtime stage): the shared
 # libraries it links, and curl for the container's health check.
-EHATUNE_RUNTIME_PACKAGES=(libtbb12 libsqlite3-0 libcpp-httplib0.11 curl ca-certificates)
+EHATUNE_RUNTIME_PACKAGES=(libtbb12 libsqlite3-0 libcpp-httplib0.11 libhwy1 curl ca-certificates)
 
 # _ehatune_apt_install PKG...: installs those of the packages that are missing.
 _ehatune_apt_install() {

@@ -34,6 +34,8 @@ ehatune_add_test(test_simulator test_simulator.cpp LIBS ehatune::core)
 ehatune_add_test(test_ziegler_nichols test_ziegler_nichols.cpp LIBS ehatune::core)
 ehatune_add_test(test_pso test_pso.cpp LIBS ehatune::core)
 ehatune_add_test(test_tuning_problem test_tuning_problem.cpp LIBS ehatune::core)
+# The lane engine against the scalar path on every SIMD target of this CPU (about 2 s).
+ehatune_add_test(test_lane_engine test_lane_engine.cpp LIBS ehatune::core)
 # The paper scenario end to end: its cases share one 1.5e8-step tuning run.
 ehatune_add_test(test_paper_experiment test_paper_experiment.cpp LIBS ehatune::core SINGLE_PROCESS)
 # --- end core ------------------------------------------------------------------------------------

@@ -40,17 +40,25 @@ void BatchEvaluator::evaluate(const Problem& problem, std::span<const double> xs
                   detail::describe(out.size() * d) + " (candidates x dimension)");
   // Every slot starts cancelled; each candidate that runs overwrites its own.
   std::fill(out.begin(), out.end(), Evaluation{2.0 * kFailurePenalty, SimStatus::cancelled});
-  // One candidate per task: a closed-loop simulation is milliseconds of work, far above TBB's
-  // scheduling cost, and fine grains balance unequal candidates (early failures end quickly).
+  // A task is a group of up to problem.preferred_batch() candidates (one lane group); groups
+  // are made no larger than an equal share per thread, so 30 particles on 2 threads are two
+  // groups of 15, on 8 threads eight of 4. A candidate's result does not depend on its group.
+  const std::size_t n = out.size();
+  const std::size_t threads = this->threads();
+  const std::size_t share = (n + threads - 1) / std::max<std::size_t>(threads, 1);
+  const std::size_t group = std::max<std::size_t>(1, std::min(problem.preferred_batch(), share));
+  const std::size_t groups = (n + group - 1) / group;
   tbb::task_group_context context;
   impl_->arena.execute([&] {
     tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, out.size(), 1),
+        tbb::blocked_range<std::size_t>(0, groups, 1),
         [&](const tbb::blocked_range<std::size_t>& range) {
-          const std::size_t begin = range.begin();
-          const std::size_t count = range.size();
-          problem.evaluate_batch(xs.subspan(begin * d, count * d), out.subspan(begin, count),
-                                 cancel);
+          for (std::size_t g = range.begin(); g != range.end(); ++g) {
+            const std::size_t begin = g * group;
+            const std::size_t count = std::min(group, n - begin);
+            problem.evaluate_batch(xs.subspan(begin * d, count * d), out.subspan(begin, count),
+                                   cancel);
+          }
           if (cancel.cancelled()) context.cancel_group_execution();
         },
         tbb::simple_partitioner(), context);

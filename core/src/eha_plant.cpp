@@ -4,8 +4,29 @@
 
 namespace ehatune {
 
-EhaPlant::EhaPlant(const RigParams& rig) : rig_(rig), delta_sq_(rig.delta * rig.delta) {
+namespace {
+EhaPlant::Coefficients fold(const RigParams& r) {
+  return EhaPlant::Coefficients{r.Ps,
+                                r.Pr,
+                                r.K_v,
+                                r.C_i,
+                                r.C_e,
+                                r.A,
+                                r.x_s,
+                                r.V_line,
+                                r.beta,
+                                r.B,
+                                r.K_s,
+                                r.w_n * r.w_n,
+                                2.0 * r.zeta * r.w_n,
+                                1.0 / r.M,
+                                r.delta * r.delta};
+}
+}  // namespace
+
+EhaPlant::EhaPlant(const RigParams& rig) : rig_(rig), coef_{} {
   validate(rig_);
+  coef_ = fold(rig_);
 }
 
 EhaPlant::State EhaPlant::initial_state() const {
@@ -17,7 +38,7 @@ EhaPlant::State EhaPlant::initial_state() const {
 
 double EhaPlant::regularised_root(double dp) const {
   // r(dp) = dp / (dp^2 + delta^2)^(1/4)
-  return dp / std::sqrt(std::sqrt(dp * dp + delta_sq_));
+  return dp * inverse_fourth_root(dp * dp + coef_.delta_sq);
 }
 
 double EhaPlant::friction(double v) const {
@@ -28,9 +49,9 @@ double EhaPlant::friction(double v) const {
 }
 
 double EhaPlant::acceleration(const State& x) const {
-  // M v_p' = A (P1 - P2) - B v_p - K_s x_p - F_f(v_p)
-  const RigParams& r = rig_;
-  return (r.A * (x[kP1] - x[kP2]) - r.B * x[kVp] - r.K_s * x[kXp] - friction(x[kVp])) / r.M;
+  // M v_p' = A (P1 - P2) - B v_p - K_s x_p - F_f(v_p), times the precomputed 1/M.
+  const Coefficients& c = coef_;
+  return (((c.A * (x[kP1] - x[kP2]) - c.B * x[kVp]) - c.K_s * x[kXp]) - friction(x[kVp])) * c.inv_M;
 }
 
 bool EhaPlant::at_stroke_limit(const State& x) const {
@@ -38,7 +59,8 @@ bool EhaPlant::at_stroke_limit(const State& x) const {
 }
 
 EhaPlant::State EhaPlant::derivative(const State& x, double u) const {
-  const RigParams& r = rig_;
+  // The lane kernel (lane_kernel.cpp, Derivative) repeats this sequence operation for operation.
+  const Coefficients& c = coef_;
   const double xv = x[kXv];
   const double vv = x[kVv];
   const double p1 = x[kP1];
@@ -46,32 +68,32 @@ EhaPlant::State EhaPlant::derivative(const State& x, double u) const {
   const double xp = x[kXp];
   const double vp = x[kVp];
 
-  // Orifice flows: Q1 into chamber 1, Q2 out of chamber 2.
-  double q1_in;
-  double q2_out;
-  if (xv >= 0.0) {
-    q1_in = r.K_v * xv * regularised_root(r.Ps - p1);
-    q2_out = r.K_v * xv * regularised_root(p2 - r.Pr);
-  } else {
-    q1_in = r.K_v * xv * regularised_root(p1 - r.Pr);
-    q2_out = r.K_v * xv * regularised_root(r.Ps - p2);
-  }
+  // Orifice flows: Q1 into chamber 1, Q2 out of chamber 2; the valve's sign picks the edges.
+  const bool forward = xv >= 0.0;
+  const double dpa = forward ? c.Ps - p1 : p1 - c.Pr;
+  const double dpb = forward ? p2 - c.Pr : c.Ps - p2;
+  const double kx = c.K_v * xv;
+  const double q1_in = kx * regularised_root(dpa);
+  const double q2_out = kx * regularised_root(dpb);
   // Leakage: internal q12 = C_i (P1 - P2), external q1 = C_e P1, q2 = C_e P2.
-  const double q12 = r.C_i * (p1 - p2);
-  // Chamber volumes V1 = V_line + A (x_s + x_p), V2 = V_line + A (x_s - x_p).
-  const double v1 = r.V_line + r.A * (r.x_s + xp);
-  const double v2 = r.V_line + r.A * (r.x_s - xp);
+  const double q12 = c.C_i * (p1 - p2);
+  // Chamber volumes V1 = V_line + A (x_s + x_p), V2 = V_line + A (x_s - x_p); one division
+  // g = beta / (V1 V2) gives beta/V1 = g V2 and beta/V2 = g V1.
+  const double v1 = c.V_line + c.A * (c.x_s + xp);
+  const double v2 = c.V_line + c.A * (c.x_s - xp);
+  const double g = c.beta / (v1 * v2);
+  const double avp = c.A * vp;
 
   State dx;
   // Servo valve: x_v' = v_v, v_v' = w_n^2 (u - x_v) - 2 zeta w_n v_v.
   dx[kXv] = vv;
-  dx[kVv] = r.w_n * r.w_n * (u - xv) - 2.0 * r.zeta * r.w_n * vv;
+  dx[kVv] = c.w_n_sq * (u - xv) - c.two_zeta_wn * vv;
   // P1' = beta/V1 (Q1 - q12 - q1 - A v_p), P2' = beta/V2 (A v_p - Q2 + q12 - q2).
-  dx[kP1] = r.beta / v1 * (q1_in - q12 - r.C_e * p1 - r.A * vp);
-  dx[kP2] = r.beta / v2 * (r.A * vp - q2_out + q12 - r.C_e * p2);
+  dx[kP1] = (g * v2) * (((q1_in - q12) - c.C_e * p1) - avp);
+  dx[kP2] = (g * v1) * (((avp - q2_out) + q12) - c.C_e * p2);
   // Piston: x_p' = v_p, M v_p' = A (P1 - P2) - B v_p - K_s x_p - F_f(v_p).
   dx[kXp] = vp;
-  dx[kVp] = (r.A * (p1 - p2) - r.B * vp - r.K_s * xp - friction(vp)) / r.M;
+  dx[kVp] = (((c.A * (p1 - p2) - c.B * vp) - c.K_s * xp) - friction(vp)) * c.inv_M;
   return dx;
 }
 

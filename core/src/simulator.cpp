@@ -64,7 +64,8 @@ std::optional<StepShape> step_shape(const Reference& reference, double initial) 
 }
 }  // namespace detail
 
-template SimResult simulate<EhaPlant>(const EhaPlant&, const Controller&, const Reference&,
-                                      const SimConfig&, const SimOptions&);
+template SimResult detail::simulate_scalar<EhaPlant>(const EhaPlant&, const Controller&,
+                                                     const Reference&, const SimConfig&,
+                                                     const SimOptions&);
 
 }  // namespace ehatune

@@ -29,6 +29,10 @@ class Problem {
   /// lockstep in SIMD lanes) overrides this with the same results.
   virtual void evaluate_batch(std::span<const double> xs, std::span<Evaluation> out,
                               const CancelToken& cancel) const;
+
+  /// Candidates per evaluate_batch() call the problem runs best (its lane group width); the
+  /// batch evaluator hands each task at most this many. 1 unless a lane kernel overrides it.
+  [[nodiscard]] virtual std::size_t preferred_batch() const { return 1; }
 };
 
 }  // namespace ehatune

@@ -80,6 +80,22 @@ template <class Plant>
                                  const Reference& reference, const SimConfig& config,
                                  const SimOptions& options = {});
 
+/// The nonlinear plant runs through the lane engine (lane_engine.hpp) as a group of one, so a
+/// simulation and the same candidate inside a tuning batch share one kernel and their bits.
+template <>
+[[nodiscard]] SimResult simulate<EhaPlant>(const EhaPlant& plant, const Controller& controller,
+                                           const Reference& reference, const SimConfig& config,
+                                           const SimOptions& options);
+
+namespace detail {
+/// The scalar path: the closed loop with `plant.derivative` and rk4_step, one candidate. For
+/// EhaPlant it gives the lane engine's bits (tests/test_lane_engine.cpp compares them).
+template <class Plant>
+[[nodiscard]] SimResult simulate_scalar(const Plant& plant, const Controller& controller,
+                                        const Reference& reference, const SimConfig& config,
+                                        const SimOptions& options = {});
+}  // namespace detail
+
 // ---------------------------------------------------------------------------------------------
 // Implementation
 
@@ -90,6 +106,13 @@ namespace detail {
 template <class Plant>
 SimResult simulate(const Plant& plant, const Controller& controller, const Reference& reference,
                    const SimConfig& config, const SimOptions& options) {
+  return detail::simulate_scalar(plant, controller, reference, config, options);
+}
+
+template <class Plant>
+SimResult detail::simulate_scalar(const Plant& plant, const Controller& controller,
+                                  const Reference& reference, const SimConfig& config,
+                                  const SimOptions& options) {
   using State = typename Plant::State;
   validate(config);
   const std::size_t n_samples = sample_count(config);
@@ -162,7 +185,8 @@ SimResult simulate(const Plant& plant, const Controller& controller, const Refer
   return result;
 }
 
-extern template SimResult simulate<EhaPlant>(const EhaPlant&, const Controller&, const Reference&,
-                                             const SimConfig&, const SimOptions&);
+extern template SimResult detail::simulate_scalar<EhaPlant>(const EhaPlant&, const Controller&,
+                                                            const Reference&, const SimConfig&,
+                                                            const SimOptions&);
 
 }  // namespace ehatune

@@ -9,9 +9,11 @@
 #include <optional>
 #include <span>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "ehatune/core/controller.hpp"
+#include "ehatune/core/lane_engine.hpp"
 #include "ehatune/core/objective.hpp"
 #include "ehatune/core/problem.hpp"
 #include "ehatune/core/pso.hpp"
@@ -78,6 +80,25 @@ class ControllerTuningProblem final : public Problem {
     return evaluate_cost(objective_, simulate_candidate(x), sim_.duration);
   }
 
+  /// On EhaPlant: the candidates run in the lane engine, lane_group_width() at a time (the
+  /// same bits as evaluate() of each); other plants loop over evaluate().
+  void evaluate_batch(std::span<const double> xs, std::span<Evaluation> out,
+                      const CancelToken& cancel) const override {
+    if constexpr (std::is_same_v<Plant, EhaPlant>) {
+      evaluate_lanes(xs, out, cancel);
+    } else {
+      Problem::evaluate_batch(xs, out, cancel);
+    }
+  }
+
+  [[nodiscard]] std::size_t preferred_batch() const override {
+    if constexpr (std::is_same_v<Plant, EhaPlant>) {
+      return lane_group_width();
+    } else {
+      return 1;
+    }
+  }
+
   /// The closed-loop run of one candidate (with a trace when asked).
   [[nodiscard]] SimResult simulate_candidate(std::span<const double> x,
                                              const SimOptions& options = {}) const {
@@ -99,6 +120,38 @@ class ControllerTuningProblem final : public Problem {
   [[nodiscard]] const Objective& objective() const { return objective_; }
 
  private:
+  /// evaluate() of every candidate, the usable ones in lanes.
+  void evaluate_lanes(std::span<const double> xs, std::span<Evaluation> out,
+                      const CancelToken& cancel) const {
+    const std::size_t d = dimension();
+    if (xs.size() != out.size() * d) {
+      Problem::evaluate_batch(xs, out, cancel);  // throws with the sizes
+      return;
+    }
+    std::vector<Controller> controllers;
+    std::vector<std::size_t> slots;
+    controllers.reserve(out.size());
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      const ControllerParams params = mapping_.apply(base_, xs.subspan(i * d, d));
+      if (!controller_usable(params)) {
+        out[i] = evaluate(xs.subspan(i * d, d));  // the unusable-controller result
+        continue;
+      }
+      controllers.emplace_back(params, sim_.control_period);
+      slots.push_back(i);
+    }
+    std::vector<LaneCandidate> lanes;
+    lanes.reserve(controllers.size());
+    for (const Controller& c : controllers) lanes.push_back(LaneCandidate{&plant_, &c});
+    std::vector<SimResult> results(lanes.size());
+    SimOptions options;
+    options.cancel = cancel;
+    simulate_lanes(lanes, reference_, sim_, options, results);
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+      out[slots[k]] = evaluate_cost(objective_, results[k], sim_.duration);
+    }
+  }
+
   static bool controller_usable(const ControllerParams& p) {
     return p.type == ControllerType::pid || (p.gains.kd > 0.0 && p.smc.phi > 0.0);
   }
