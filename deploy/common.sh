@@ -10,10 +10,12 @@ EHATUNE_PACKAGES=(
   build-essential cmake pkg-config curl ca-certificates
   libeigen3-dev libtbb-dev nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev
+  libjs-chart.js
 )
 # What only the tests need besides: systemd-analyze verifies deploy/ehatune.service, script(1)
-# gives the CLI tests a pseudo-terminal.
-EHATUNE_TEST_PACKAGES=(systemd bsdutils)
+# gives the CLI tests a pseudo-terminal; chromium and nodejs run the dashboard's browser test
+# (tests/browser/; npm too, which test.sh installs when node lacks it).
+EHATUNE_TEST_PACKAGES=(systemd bsdutils chromium nodejs)
 # What the installed `ehatune` needs at run time (the Dockerfile's runtime stage): the shared
 # libraries it links, and curl for the container's health check.
 EHATUNE_RUNTIME_PACKAGES=(libtbb12 libsqlite3-0 libcpp-httplib0.11 libhwy1 curl ca-certificates)

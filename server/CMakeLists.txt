@@ -12,6 +12,30 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${EHATUNE_OPENAPI
 file(READ ${EHATUNE_OPENAPI_FILE} EHATUNE_OPENAPI_JSON)
 configure_file(src/openapi_document.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp @ONLY)
 
+# The dashboard (server/ui/ and Debian's Chart.js, libjs-chart.js) compiled in as byte arrays at
+# build time: the installed service and the Docker image need no files or network for it.
+find_file(EHATUNE_CHARTJS chart.min.js PATHS /usr/share/javascript/chart.js NO_DEFAULT_PATH
+          REQUIRED DOC "Chart.js 3 UMD build (Debian: libjs-chart.js)")
+set(EHATUNE_UI_DIR ${CMAKE_CURRENT_SOURCE_DIR}/ui)
+set(EHATUNE_UI_ASSETS
+  /=${EHATUNE_UI_DIR}/index.html
+  /ui/app.js=${EHATUNE_UI_DIR}/app.js
+  /ui/api.js=${EHATUNE_UI_DIR}/api.js
+  /ui/charts.js=${EHATUNE_UI_DIR}/charts.js
+  /ui/style.css=${EHATUNE_UI_DIR}/style.css
+  /ui/favicon.svg=${EHATUNE_UI_DIR}/favicon.svg
+  /ui/chart.min.js=${EHATUNE_CHARTJS})
+set(EHATUNE_UI_FILES ${EHATUNE_UI_ASSETS})
+list(TRANSFORM EHATUNE_UI_FILES REPLACE "^[^=]*=" "")
+list(JOIN EHATUNE_UI_ASSETS "^" EHATUNE_UI_ASSET_ARG)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/ui_assets.cpp
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/ui_assets.cpp
+          "-DASSETS=${EHATUNE_UI_ASSET_ARG}" -P ${EHATUNE_UI_DIR}/embed_assets.cmake
+  DEPENDS ${EHATUNE_UI_FILES} ${EHATUNE_UI_DIR}/embed_assets.cmake
+  COMMENT "Embedding the dashboard (server/ui/, Chart.js)"
+  VERBATIM)
+
 add_library(ehatune_server
   src/access_log.cpp
   src/api.cpp
@@ -33,6 +57,7 @@ add_library(ehatune_server
   src/sync_runner.cpp
   src/timestamp.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/ui_assets.cpp
 )
 add_library(ehatune::server ALIAS ehatune_server)
 target_include_directories(ehatune_server

@@ -145,6 +145,11 @@ add_test(NAME installed_client_example
 set_tests_properties(installed_client_example PROPERTIES TIMEOUT 600 RESOURCE_LOCK cmake_install)
 # --- end client ----------------------------------------------------------------------------------
 
+# --- dashboard (server/ui/, the export formats) -------------------------------------------------
+# The export formats byte for byte: trace and history CSV, the gains as C header and Structured Text.
+ehatune_add_test(test_dashboard_exports test_dashboard_exports.cpp LIBS ehatune::wire)
+# --- end dashboard -------------------------------------------------------------------------------
+
 # The long tests start first (ctest runs the highest COST first), so that they overlap the many
 # short ones instead of running alone at the end.
 set_tests_properties(test_store_load test_server_paper_job test_cli_remote_paper

@@ -1,6 +1,7 @@
 # ehatune::wire — the wire contract: the JSON job spec (parse, validate, normalise) and the JSON
 # form of results. One small target that the CLI, the server and the client all link.
 add_library(ehatune_wire
+  src/export_formats.cpp
   src/job_spec_json.cpp
   src/result_json.cpp
   src/swarm_state_json.cpp

@@ -51,11 +51,13 @@ HWY_INLINE V InverseFourthRoot(D d, V x) {
   const auto magic = hn::Set(du, 0x4feb0a3d70a3d800ULL);
   V y = hn::BitCast(d, hn::Sub(magic, hn::ShiftRight<2>(hn::BitCast(du, x))));
   const V c125 = hn::Set(d, 1.25);
-  const V c025 = hn::Set(d, 0.25);
+  const V xq = hn::Mul(hn::Set(d, -0.25), x);
   for (int i = 0; i < 4; ++i) {
     const V y2 = hn::Mul(y, y);
+    const V b = hn::Mul(xq, y);
+    const V a = hn::Mul(c125, y);
     const V y4 = hn::Mul(y2, y2);
-    y = hn::Mul(y, hn::Sub(c125, hn::Mul(c025, hn::Mul(x, y4))));
+    y = hn::Add(a, hn::Mul(b, y4));
   }
   return y;
 }

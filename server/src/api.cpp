@@ -7,9 +7,11 @@
 
 #include "ehatune/server/openapi.hpp"
 #include "ehatune/server/routes.hpp"
+#include "ehatune/wire/export_formats.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/wire/result_json.hpp"
 #include "job_json.hpp"
+#include "ui_assets.hpp"
 
 namespace ehatune::server::detail {
 
@@ -112,6 +114,29 @@ void check_sync_budget(double plant_steps, double limit, const std::string& what
                        " (shorten /simulation/duration, raise /simulation/step, or submit a job)",
                    "/simulation/step");
   }
+}
+
+/// The `format` query parameter: one of `allowed` (their query names), json when absent.
+wire::ExportFormat export_format(const httplib::Request& req,
+                                 std::initializer_list<std::string_view> allowed) {
+  if (!req.has_param("format")) return wire::ExportFormat::json;
+  const std::string name = req.get_param_value("format");
+  const auto format = wire::export_format_from_string(name);
+  if (!format || std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+    std::string list;
+    for (std::string_view a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+    throw ApiError(400, "invalid_parameter",
+                   "unknown format \"" + name + "\" (known: " + list + ")", "query:format");
+  }
+  return *format;
+}
+
+/// Sends an export as a download named `filename`.
+void send_export(httplib::Response& res, wire::ExportFormat format, const std::string& body,
+                 const std::string& filename) {
+  res.status = 200;
+  res.set_header("Content-Disposition", "attachment; filename=\"" + filename + "\"");
+  res.set_content(body, std::string(wire::export_media_type(format)));
 }
 
 /// Where an event stream is.
@@ -357,8 +382,9 @@ void Api::cancel_job(const httplib::Request& req, httplib::Response& res) {
 }
 
 void Api::job_history(const httplib::Request& req, httplib::Response& res) {
-  only_params(req, {"since"});
+  only_params(req, {"since", "format"});
   const std::size_t since = count_param(req, "since", 0, 0, 1'000'000'000);
+  const wire::ExportFormat format = export_format(req, {"json", "csv"});
   // Status before history: once finished, the history read after it is complete.
   const JobSummary job = existing_job(req);
   const auto entries = c_.jobs->history(job.id, since);
@@ -367,6 +393,14 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
   for (const json& e : *entries) {
     history.push_back(e);
     next = e.at("iteration").get<std::size_t>();
+  }
+  if (format == wire::ExportFormat::csv) {
+    std::vector<std::string> tuned;
+    for (const json& name : job.spec.at("tuner").at("tune")) {
+      tuned.push_back(name.get<std::string>());
+    }
+    send_export(res, format, wire::history_csv(history, tuned), job.id + "-history.csv");
+    return;
   }
   send_json(res, 200,
             json{{"id", job.id},
@@ -378,7 +412,8 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
 }
 
 void Api::job_result(const httplib::Request& req, httplib::Response& res) {
-  only_params(req, {});
+  only_params(req, {"format"});
+  const wire::ExportFormat format = export_format(req, {"json", "csv", "c", "st"});
   const JobSummary job = existing_job(req);
   if (!is_finished(job.status)) {
     throw ApiError(409, "job_not_finished",
@@ -393,7 +428,23 @@ void Api::job_result(const httplib::Request& req, httplib::Response& res) {
                        (job.error ? ": " + job.error->message : std::string(" before it ran")) +
                        "; it has no result");
   }
-  send_json(res, 200, *result);
+  const wire::GainsSource source{job.id, job.name};
+  switch (format) {
+    case wire::ExportFormat::json:
+      send_json(res, 200, *result);
+      return;
+    case wire::ExportFormat::csv:
+      send_export(res, format, wire::trace_csv(*result), job.id + "-trace.csv");
+      return;
+    case wire::ExportFormat::c_header:
+      send_export(res, format, wire::gains_c_header(*result, job.spec, source),
+                  job.id + "-gains.h");
+      return;
+    case wire::ExportFormat::structured_text:
+      send_export(res, format, wire::gains_structured_text(*result, job.spec, source),
+                  job.id + "-gains.st");
+      return;
+  }
 }
 
 void Api::job_events(const httplib::Request& req, httplib::Response& res) {
@@ -495,6 +546,38 @@ void Api::openapi(const httplib::Request& req, httplib::Response& res) {
   only_params(req, {});
   res.status = 200;
   res.set_content(std::string(openapi_document()), "application/json");
+}
+
+void Api::default_spec(const httplib::Request& req, httplib::Response& res) {
+  only_params(req, {});
+  send_json(res, 200, wire::to_json(JobSpec{}));  // what `ehatune spec` prints
+}
+
+void Api::dashboard(const httplib::Request& req, httplib::Response& res) {
+  // Query parameters are ignored: the page keeps its own state in the URL fragment.
+  const auto assets = ui_assets();
+  const auto asset = std::find_if(assets.begin(), assets.end(),
+                                  [&](const UiAsset& a) { return a.path == req.path; });
+  if (asset == assets.end()) {
+    throw ApiError(404, "not_found", "no dashboard asset " + req.path);
+  }
+  // Revalidated on every use (cheap: 304 without a body), so a new build is never stale.
+  res.set_header("ETag", std::string(asset->etag));
+  res.set_header("Cache-Control", "no-cache");
+  res.set_header("X-Content-Type-Options", "nosniff");
+  if (asset->path == "/") {
+    res.set_header("Content-Security-Policy",
+                   "default-src 'self'; img-src 'self' data: blob:; object-src 'none'; "
+                   "base-uri 'none'; frame-ancestors 'none'");
+    res.set_header("Referrer-Policy", "no-referrer");
+  }
+  const std::string match = req.get_header_value("If-None-Match");
+  if (!match.empty() && (match == "*" || match.find(asset->etag) != std::string::npos)) {
+    res.status = 304;
+    return;
+  }
+  res.status = 200;
+  res.set_content(std::string(asset->bytes), std::string(asset->content_type));
 }
 
 }  // namespace ehatune::server::detail

@@ -51,6 +51,10 @@ class Api {
   void readyz(const httplib::Request& req, httplib::Response& res);
   void metrics(const httplib::Request& req, httplib::Response& res);
   void openapi(const httplib::Request& req, httplib::Response& res);
+  /// The normalised default spec, what `ehatune spec` prints.
+  void default_spec(const httplib::Request& req, httplib::Response& res);
+  /// The dashboard's page (`/`) and assets (`/ui/...`), compiled in, with ETag revalidation.
+  void dashboard(const httplib::Request& req, httplib::Response& res);
 
  private:
   /// The job named by the path, or ApiError 404.

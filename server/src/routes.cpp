@@ -21,6 +21,8 @@ constexpr std::array kRoutes{
     Route{"GET", "/readyz", Operation::readyz, "readyz"},
     Route{"GET", "/metrics", Operation::metrics, "metrics"},
     Route{"GET", "/v1/openapi.json", Operation::openapi, "openapi"},
+    Route{"GET", "/v1/spec/default", Operation::default_spec, "getDefaultSpec"},
+    Route{"GET", "/", Operation::dashboard, "dashboard"},
 };
 }  // namespace
 
@@ -67,6 +69,7 @@ std::string match_route_path(std::string_view request_path) {
     return out;
   }();
   const std::string path(request_path);
+  if (path.starts_with(kUiAssetPrefix)) return std::string(kUiAssetRoute);  // served with `/`
   for (const auto& [route, pattern] : patterns) {
     if (std::regex_match(path, pattern)) return route;
   }

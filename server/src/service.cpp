@@ -280,6 +280,13 @@ struct Service::Impl {
         case Operation::openapi:
           http.Get(pattern, plain(&Api::openapi));
           break;
+        case Operation::default_spec:
+          http.Get(pattern, plain(&Api::default_spec));
+          break;
+        case Operation::dashboard:
+          http.Get(pattern, plain(&Api::dashboard));
+          http.Get(std::string(kUiAssetPrefix) + "(.+)", plain(&Api::dashboard));
+          break;
       }
     }
 

@@ -14,17 +14,22 @@ namespace ehatune {
 /// the lane kernel (core/src/lane_kernel.cpp) computes the very same bits in every SIMD target:
 /// an initial guess from the exponent bits, `bits(y0) = K - (bits(x) >> 2)` (relative error at
 /// most 3.2e-2 with this K), then four Newton steps for `y^-4 = x`,
-/// `y <- y (1.25 - 0.25 x y^4)` (each squares the relative error times about 2.5). Measured
+/// `y <- y (1.25 - 0.25 x y^4)`, evaluated as `1.25 y + (-0.25 x y) y^4` (each step squares the
+/// relative error times about 2.5; four dependent operations per step). Measured
 /// against `1/sqrt(sqrt(x))` over whole exponent periods: at most 3.4e-16 relative (1.5 ulp),
 /// tests/test_lane_engine.cpp checks it. Zero, subnormal, infinite or NaN `x` give garbage or NaN
 /// (the plant only passes `dp^2 + delta^2 >= delta^2`, normal unless delta < 1e-154 Pa).
 [[nodiscard]] inline double inverse_fourth_root(double x) {
   constexpr std::uint64_t kMagic = 0x4feb0a3d70a3d800ULL;  // 1.25 (1023 - 0.048) 2^52
   double y = std::bit_cast<double>(kMagic - (std::bit_cast<std::uint64_t>(x) >> 2));
+  const double xq = -0.25 * x;
   for (int i = 0; i < 4; ++i) {
+    // y (1.25 - 0.25 x y^4) as 1.25 y + (-0.25 x y) y^4: four dependent operations, not five.
     const double y2 = y * y;
+    const double b = xq * y;
+    const double a = 1.25 * y;
     const double y4 = y2 * y2;
-    y = y * (1.25 - 0.25 * (x * y4));
+    y = a + b * y4;
   }
   return y;
 }

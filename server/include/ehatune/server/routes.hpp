@@ -25,6 +25,8 @@ enum class Operation {
   readyz,
   metrics,
   openapi,
+  default_spec,
+  dashboard,  ///< the page at `/`; its assets under `/ui/` are served with it
 };
 
 struct Route {
@@ -46,7 +48,13 @@ struct Route {
 /// The regular expression cpp-httplib matches for a path: each `{name}` becomes `([^/]+)`.
 [[nodiscard]] std::string path_pattern(std::string_view path);
 
-/// The route path (OpenAPI form) a request path matches, or empty.
+/// The dashboard's static assets (scripts, styles, Chart.js) live under this prefix; they are
+/// served with the `dashboard` route and counted in metrics and logs as kUiAssetRoute.
+inline constexpr std::string_view kUiAssetPrefix = "/ui/";
+inline constexpr std::string_view kUiAssetRoute = "/ui/{asset}";
+
+/// The route path (OpenAPI form) a request path matches (kUiAssetRoute for the dashboard's
+/// assets), or empty.
 [[nodiscard]] std::string match_route_path(std::string_view request_path);
 
 }  // namespace ehatune::server
