@@ -5,6 +5,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 # The durable job store (Debian: libsqlite3-dev).
 find_package(SQLite3 REQUIRED)
+# The job store replicas share (Debian: libpq-dev).
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq)
 
 # The OpenAPI document is a JSON file, compiled in as a string (re-configured when it changes).
 set(EHATUNE_OPENAPI_FILE ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json)
@@ -44,9 +46,12 @@ add_library(ehatune_server
   src/config_file.cpp
   src/http_metrics.cpp
   src/job_json.cpp
+  src/job_leases.cpp
   src/job_manager.cpp
   src/job_record.cpp
   src/memory_job_store.cpp
+  src/postgres_connection.cpp
+  src/postgres_job_store.cpp
   src/routes.cpp
   src/serve.cpp
   src/service.cpp
@@ -65,4 +70,4 @@ target_include_directories(ehatune_server
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(ehatune_server
   PUBLIC ehatune::core ehatune::wire nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB TBB::tbb SQLite::SQLite3 ehatune_warnings)
+  PRIVATE PkgConfig::HTTPLIB TBB::tbb SQLite::SQLite3 PkgConfig::LIBPQ ehatune_warnings)

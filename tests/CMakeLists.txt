@@ -150,6 +150,15 @@ set_tests_properties(installed_client_example PROPERTIES TIMEOUT 600 RESOURCE_LO
 ehatune_add_test(test_dashboard_exports test_dashboard_exports.cpp LIBS ehatune::wire)
 # --- end dashboard -------------------------------------------------------------------------------
 
+# --- replicas (PostgreSQL job store, leases, fail-over) -----------------------------------------
+# Each program starts a real PostgreSQL 15 (tests/postgres_test_support.hpp) once for all its
+# cases, hence one CTest test per program.
+ehatune_add_test(test_postgres_job_store test_postgres_job_store.cpp
+                 LIBS ehatune::server PkgConfig::LIBPQ SINGLE_PROCESS)
+target_include_directories(test_postgres_job_store PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+set_tests_properties(test_postgres_job_store PROPERTIES LABELS postgres TIMEOUT 300)
+# --- end replicas --------------------------------------------------------------------------------
+
 # The long tests start first (ctest runs the highest COST first), so that they overlap the many
 # short ones instead of running alone at the end.
 set_tests_properties(test_store_load test_server_paper_job test_cli_remote_paper
