@@ -72,9 +72,11 @@ EhaPlant::State EhaPlant::derivative(const State& x, double u) const {
   const bool forward = xv >= 0.0;
   const double dpa = forward ? c.Ps - p1 : p1 - c.Pr;
   const double dpb = forward ? p2 - c.Pr : c.Ps - p2;
+  // Q1 = K_v x_v r(dp_a) = (K_v x_v dp_a) (dp_a^2 + delta^2)^(-1/4), Q2 likewise: the products
+  // run beside the root, so only one multiply follows it.
   const double kx = c.K_v * xv;
-  const double q1_in = kx * regularised_root(dpa);
-  const double q2_out = kx * regularised_root(dpb);
+  const double q1_in = (kx * dpa) * inverse_fourth_root(dpa * dpa + c.delta_sq);
+  const double q2_out = (kx * dpb) * inverse_fourth_root(dpb * dpb + c.delta_sq);
   // Leakage: internal q12 = C_i (P1 - P2), external q1 = C_e P1, q2 = C_e P2.
   const double q12 = c.C_i * (p1 - p2);
   // Chamber volumes V1 = V_line + A (x_s + x_p), V2 = V_line + A (x_s - x_p); one division
@@ -83,14 +85,18 @@ EhaPlant::State EhaPlant::derivative(const State& x, double u) const {
   const double v2 = c.V_line + c.A * (c.x_s - xp);
   const double g = c.beta / (v1 * v2);
   const double avp = c.A * vp;
+  // What leaves chamber 1 and what enters chamber 2 besides the orifice flows (exactly A v_p
+  // without leakage).
+  const double out1 = (q12 + c.C_e * p1) + avp;
+  const double in2 = (avp + q12) - c.C_e * p2;
 
   State dx;
   // Servo valve: x_v' = v_v, v_v' = w_n^2 (u - x_v) - 2 zeta w_n v_v.
   dx[kXv] = vv;
   dx[kVv] = c.w_n_sq * (u - xv) - c.two_zeta_wn * vv;
   // P1' = beta/V1 (Q1 - q12 - q1 - A v_p), P2' = beta/V2 (A v_p - Q2 + q12 - q2).
-  dx[kP1] = (g * v2) * (((q1_in - q12) - c.C_e * p1) - avp);
-  dx[kP2] = (g * v1) * (((avp - q2_out) + q12) - c.C_e * p2);
+  dx[kP1] = (g * v2) * (q1_in - out1);
+  dx[kP2] = (g * v1) * (in2 - q2_out);
   // Piston: x_p' = v_p, M v_p' = A (P1 - P2) - B v_p - K_s x_p - F_f(v_p).
   dx[kXp] = vp;
   dx[kVp] = (((c.A * (p1 - p2) - c.B * vp) - c.K_s * xp) - friction(vp)) * c.inv_M;

@@ -76,20 +76,20 @@ HWY_INLINE Lanes6 Derivative(D d, const Coef& c, const Lanes6& s, V u, V ff) {
   const V dpa = hn::IfThenElse(forward, hn::Sub(c.Ps, s.p1), hn::Sub(s.p1, c.Pr));
   const V dpb = hn::IfThenElse(forward, hn::Sub(s.p2, c.Pr), hn::Sub(c.Ps, s.p2));
   const V kx = hn::Mul(c.Kv, s.xv);
-  const V ra = hn::Mul(dpa, InverseFourthRoot(d, hn::Add(hn::Mul(dpa, dpa), c.dsq)));
-  const V rb = hn::Mul(dpb, InverseFourthRoot(d, hn::Add(hn::Mul(dpb, dpb), c.dsq)));
-  const V q1 = hn::Mul(kx, ra);
-  const V q2 = hn::Mul(kx, rb);
+  const V q1 = hn::Mul(hn::Mul(kx, dpa), InverseFourthRoot(d, hn::Add(hn::Mul(dpa, dpa), c.dsq)));
+  const V q2 = hn::Mul(hn::Mul(kx, dpb), InverseFourthRoot(d, hn::Add(hn::Mul(dpb, dpb), c.dsq)));
   const V q12 = hn::Mul(c.Ci, hn::Sub(s.p1, s.p2));
   const V v1 = hn::Add(c.Vline, hn::Mul(c.A, hn::Add(c.xs, s.xp)));
   const V v2 = hn::Add(c.Vline, hn::Mul(c.A, hn::Sub(c.xs, s.xp)));
   const V g = hn::Div(c.beta, hn::Mul(v1, v2));
   const V avp = hn::Mul(c.A, s.vp);
+  const V out1 = hn::Add(hn::Add(q12, hn::Mul(c.Ce, s.p1)), avp);
+  const V in2 = hn::Sub(hn::Add(avp, q12), hn::Mul(c.Ce, s.p2));
   Lanes6 dx;
   dx.xv = s.vv;
   dx.vv = hn::Sub(hn::Mul(c.wn2, hn::Sub(u, s.xv)), hn::Mul(c.tzw, s.vv));
-  dx.p1 = hn::Mul(hn::Mul(g, v2), hn::Sub(hn::Sub(hn::Sub(q1, q12), hn::Mul(c.Ce, s.p1)), avp));
-  dx.p2 = hn::Mul(hn::Mul(g, v1), hn::Sub(hn::Add(hn::Sub(avp, q2), q12), hn::Mul(c.Ce, s.p2)));
+  dx.p1 = hn::Mul(hn::Mul(g, v2), hn::Sub(q1, out1));
+  dx.p2 = hn::Mul(hn::Mul(g, v1), hn::Sub(in2, q2));
   dx.xp = s.vp;
   const V force =
       hn::Sub(hn::Sub(hn::Mul(c.A, hn::Sub(s.p1, s.p2)), hn::Mul(c.B, s.vp)), hn::Mul(c.Ks, s.xp));

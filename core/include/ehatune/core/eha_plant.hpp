@@ -72,10 +72,13 @@ class EhaPlant final {
   /// equations in this operation order (the lane kernel's):
   /// `x_v' = v_v`, `v_v' = w_n^2 (u - x_v) - (2 zeta w_n) v_v`;
   /// `dp_a, dp_b = (Ps - P1, P2 - Pr)` when `x_v >= 0`, else `(P1 - Pr, Ps - P2)`;
-  /// `Q1 = (K_v x_v) r(dp_a)`, `Q2 = (K_v x_v) r(dp_b)`, `q12 = C_i (P1 - P2)`;
+  /// `Q1 = ((K_v x_v) dp_a) (dp_a^2 + delta^2)^(-1/4)` (that is `K_v x_v r(dp_a)`), `Q2` with
+  /// `dp_b` likewise, `q12 = C_i (P1 - P2)`;
   /// `V1 = V_line + A (x_s + x_p)`, `V2 = V_line + A (x_s - x_p)`, `g = beta / (V1 V2)`;
-  /// `P1' = (g V2) (((Q1 - q12) - C_e P1) - A v_p)`, `P2' = (g V1) (((A v_p - Q2) + q12) - C_e
-  /// P2)`; `x_p' = v_p`, `v_p' = (((A (P1 - P2) - B v_p) - K_s x_p) - F_f(v_p)) (1/M)`.
+  /// `P1' = (g V2) (Q1 - ((q12 + C_e P1) + A v_p))`,
+  /// `P2' = (g V1) (((A v_p + q12) - C_e P2) - Q2)` (the orifice flows, at the end of the longest
+  /// dependency chain, enter last; without leakage the brackets are exactly `A v_p`);
+  /// `x_p' = v_p`, `v_p' = (((A (P1 - P2) - B v_p) - K_s x_p) - F_f(v_p)) (1/M)`.
   [[nodiscard]] State derivative(const State& x, double u) const;
 
   /// Piston position `x_p` [m].
