@@ -5,6 +5,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 # The durable job store (Debian: libsqlite3-dev).
 find_package(SQLite3 REQUIRED)
+# TLS of the HTTP front (the OpenSSL Debian's cpp-httplib is built with; libssl-dev).
+find_package(OpenSSL REQUIRED)
 # The job store replicas share (Debian: libpq-dev).
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq)
 
@@ -44,6 +46,7 @@ add_library(ehatune_server
   src/auth.cpp
   src/config.cpp
   src/config_file.cpp
+  src/http_front.cpp
   src/http_metrics.cpp
   src/job_json.cpp
   src/job_leases.cpp
@@ -70,4 +73,5 @@ target_include_directories(ehatune_server
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(ehatune_server
   PUBLIC ehatune::core ehatune::wire nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::HTTPLIB TBB::tbb SQLite::SQLite3 PkgConfig::LIBPQ ehatune_warnings)
+  PRIVATE PkgConfig::HTTPLIB TBB::tbb SQLite::SQLite3 PkgConfig::LIBPQ OpenSSL::SSL
+  ehatune_warnings)

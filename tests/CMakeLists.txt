@@ -85,6 +85,12 @@ target_include_directories(test_sqlite_job_store PRIVATE ${PROJECT_SOURCE_DIR}/s
 ehatune_add_test(test_job_resume test_job_resume.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 # A store that refuses writes while the service runs: health, parked jobs, recovery.
 ehatune_add_test(test_store_outage test_store_outage.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+# The HTTP front (issue 9): 300 followers + 100 half-open connections, the limits and their
+# answers, keep-alive, ETag/304, reads while the store is stuck, SIGTERM with an open stream
+# (about 2 s in all).
+ehatune_add_test(test_http_front test_http_front.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+target_compile_definitions(test_http_front PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_http_front ehatune)
 # Bearer tokens on every /v1 route of the route table.
 ehatune_add_test(test_auth test_auth.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 target_include_directories(test_auth PRIVATE ${PROJECT_SOURCE_DIR}/server/src)

@@ -139,28 +139,114 @@ void send_export(httplib::Response& res, wire::ExportFormat format, const std::s
   res.set_content(body, std::string(wire::export_media_type(format)));
 }
 
+/// 64-bit FNV-1a of `text`, as 16 hex digits.
+std::string fnv1a_hex(std::string_view text) {
+  std::uint64_t h = 14695981039346656037ULL;
+  for (const char c : text) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ULL;
+  }
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out(16, '0');
+  for (int i = 15; i >= 0; --i, h >>= 4) out[static_cast<std::size_t>(i)] = kHex[h & 15];
+  return out;
+}
+
+/// Sets the ETag (and Cache-Control: no-cache, so caches revalidate) of a document; true, with
+/// status 304 and no body, when If-None-Match names it (weak comparison, `*` matches).
+bool not_modified(const httplib::Request& req, httplib::Response& res, const std::string& tag) {
+  res.set_header("ETag", tag);
+  res.set_header("Cache-Control", "no-cache");
+  if (!req.has_header("If-None-Match")) return false;
+  const auto opaque = [](std::string_view t) {
+    if (t.substr(0, 2) == "W/") t.remove_prefix(2);
+    return t;
+  };
+  const std::string list = req.get_header_value("If-None-Match");
+  std::size_t start = 0;
+  while (start <= list.size()) {
+    const std::size_t end = std::min(list.find(',', start), list.size());
+    std::string_view item = std::string_view(list).substr(start, end - start);
+    item.remove_prefix(std::min(item.find_first_not_of(" \t"), item.size()));
+    item = item.substr(0, item.find_last_not_of(" \t") + 1);
+    if (item == "*" || (!item.empty() && opaque(item) == opaque(tag))) {
+      res.status = 304;
+      return true;
+    }
+    start = end + 1;
+  }
+  return false;
+}
+
+/// Sends `body` with a strong ETag of its bytes (or 304 when the client has them).
+void send_tagged_json(const httplib::Request& req, httplib::Response& res, const json& body) {
+  std::string text = body.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (not_modified(req, res, "\"" + fnv1a_hex(text) + "\"")) return;
+  res.status = 200;
+  res.set_content(std::move(text), "application/json");
+}
+
+/// The weak ETag of a job document: its recorded state, not the clock-derived elapsed and ETA.
+std::string job_tag(const JobSummary& job, bool waiting_for_store) {
+  const auto ns = [](const std::optional<TimePoint>& t) {
+    return t ? std::to_string(t->time_since_epoch().count()) : std::string("-");
+  };
+  const std::string state =
+      job.id + "|" + std::string(to_string(job.status)) + "|" +
+      std::to_string(job.progress.iteration) + "|" + std::to_string(job.progress.iterations) + "|" +
+      std::to_string(job.progress.evaluations) + "|" + ns(job.started_at) + "|" +
+      ns(job.finished_at) + "|" + (job.cancel_requested ? "c" : "") + (job.has_result ? "r" : "") +
+      (waiting_for_store ? "w" : "") + "|" + job.stop_reason.value_or("") + "|" +
+      (job.error ? job.error->code : "") + "|" + (job.best ? json(job.best->cost).dump() : "");
+  return "W/\"" + fnv1a_hex(state) + "\"";
+}
+
 /// Where an event stream is.
 struct EventStream {
   std::size_t since;  ///< last iteration sent
   std::chrono::steady_clock::time_point last_write = std::chrono::steady_clock::now();
+  std::optional<std::uint64_t> version{};  ///< the manager's version at the last look
+};
+
+/// Holds one of the max-event-streams places while an event stream is served.
+struct StreamSlot {
+  std::atomic<std::size_t>* open;
+  ~StreamSlot() { --*open; }
 };
 
 /// One turn of an event stream: sends the iterations after `stream.since` and, once the job has
-/// finished, the end event (then the stream is done); otherwise waits a little for news.
+/// finished, the end event (then the stream is done); once the service stops, a `stopping`
+/// event (then the stream is done); otherwise waits a little for news. Looks at the job only
+/// when something changed.
 bool next_events(const JobManager& jobs, const std::string& id, EventStream& stream,
-                 httplib::DataSink& sink) {
-  const std::uint64_t seen = jobs.version();
-  // Status before history: once finished, the history read after it is complete.
-  const std::optional<JobSummary> job = jobs.find(id);
-  const auto entries = jobs.history(id, stream.since);
-  if (!job || !entries) return false;
-  std::string chunk;
-  for (const json& e : *entries) {
-    stream.since = e.at("iteration").get<std::size_t>();
-    chunk += sse_event("iteration", e, stream.since);
+                 httplib::DataSink& sink, const std::function<bool()>& stopping) {
+  if (stopping()) {
+    const std::string chunk = sse_event(
+        "stopping",
+        json{{"message", "the service is stopping; reconnect (Last-Event-ID) once it is back"},
+             {"since", stream.since}});
+    if (sink.write(chunk.data(), chunk.size())) {
+      streamed_bytes() += chunk.size();
+      sink.done();
+    }
+    return true;
   }
-  const bool finished = is_finished(job->status);
-  if (finished) chunk += sse_event("end", job_to_json(*job, false, now()));
+  const std::uint64_t seen = jobs.version();
+  std::string chunk;
+  bool finished = false;
+  if (stream.version != seen) {
+    // Status before history: once finished, the history read after it is complete.
+    const std::optional<JobSummary> job = jobs.find(id);
+    const auto entries = jobs.history(id, stream.since);
+    if (!job || !entries) return false;
+    for (const json& e : *entries) {
+      stream.since = e.at("iteration").get<std::size_t>();
+      chunk += sse_event("iteration", e, stream.since);
+    }
+    finished = is_finished(job->status);
+    if (finished) chunk += sse_event("end", job_to_json(*job, false, now()));
+    stream.version = seen;
+  }
   const auto t = std::chrono::steady_clock::now();
   if (chunk.empty() && t - stream.last_write >= kStreamHeartbeat) chunk = ": keep-alive\n\n";
   if (!chunk.empty()) {
@@ -172,6 +258,7 @@ bool next_events(const JobManager& jobs, const std::string& id, EventStream& str
     sink.done();
     return true;
   }
+  if (!sink.is_writable()) return false;  // the follower left
   jobs.wait_for_change(seen, kStreamPoll);
   return true;
 }
@@ -328,8 +415,10 @@ void Api::list_jobs(const httplib::Request& req, httplib::Response& res) {
 void Api::get_job(const httplib::Request& req, httplib::Response& res) {
   only_params(req, {});
   const JobSummary job = existing_job(req);
+  const bool waiting = c_.jobs->waiting_for_store(job.id);
+  if (not_modified(req, res, job_tag(job, waiting))) return;
   json body = job_to_json(job, true, now());
-  if (c_.jobs->waiting_for_store(job.id)) {
+  if (waiting) {
     // Parked by a refused write (see JobManager, Store outages): it goes on once the store writes.
     const StoreHealth store = c_.jobs->store_health();
     body["waiting_for_store"] = json{{"kind", store.kind}, {"message", store.error}};
@@ -402,13 +491,13 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
     send_export(res, format, wire::history_csv(history, tuned), job.id + "-history.csv");
     return;
   }
-  send_json(res, 200,
-            json{{"id", job.id},
-                 {"status", to_string(job.status)},
-                 {"since", since},
-                 {"next_since", next},
-                 {"iterations", job.progress.iterations},
-                 {"history", history}});
+  send_tagged_json(req, res,
+                   json{{"id", job.id},
+                        {"status", to_string(job.status)},
+                        {"since", since},
+                        {"next_since", next},
+                        {"iterations", job.progress.iterations},
+                        {"history", history}});
 }
 
 void Api::job_result(const httplib::Request& req, httplib::Response& res) {
@@ -420,6 +509,15 @@ void Api::job_result(const httplib::Request& req, httplib::Response& res) {
                    job.id + " is " + std::string(to_string(job.status)) +
                        "; its result is available once it has finished",
                    "", {{"Retry-After", "1"}});
+  }
+  // A finished job's result never changes (ids are never reused): its tag needs no read of it.
+  if (job.has_result &&
+      not_modified(
+          req, res,
+          "\"r" + std::to_string(job.sequence) + "-" +
+              std::to_string(job.finished_at ? job.finished_at->time_since_epoch().count() : 0) +
+              "-" + (req.has_param("format") ? req.get_param_value("format") : "json") + "\"")) {
+    return;
   }
   auto result = c_.jobs->result(job.id);
   if (!result) {
@@ -461,19 +559,36 @@ void Api::job_events(const httplib::Request& req, httplib::Response& res) {
     since = std::max(since, v);
   }
   const std::string id = existing_job(req).id;
-  auto stream = std::make_shared<EventStream>(EventStream{since});
+  if (c_.stopping()) {
+    throw ApiError(503, "shutting_down", "the service is shutting down", "",
+                   {{"Retry-After", retry_after(*c_.config)}});
+  }
+  // Each stream holds a connection thread while it lasts: their number is capped.
+  std::atomic<std::size_t>* open = c_.open_streams;
+  if (++*open > c_.config->max_event_streams) {
+    --*open;
+    throw ApiError(503, "too_many_streams",
+                   "the service serves " + std::to_string(c_.config->max_event_streams) +
+                       " event streams at once, its limit (max-event-streams); retry later, or "
+                       "poll GET /v1/jobs/" +
+                       id + "/history?since=N",
+                   "", {{"Retry-After", retry_after(*c_.config)}});
+  }
+  const std::shared_ptr<StreamSlot> slot(new StreamSlot{open});
+  auto stream = std::make_shared<EventStream>(
+      EventStream{since, std::chrono::steady_clock::now(), std::nullopt});
   JobManager* jobs = c_.jobs;
+  std::function<bool()> stopping = c_.stopping;
   res.set_header("Cache-Control", "no-cache");
-  res.set_chunked_content_provider("text/event-stream",
-                                   [jobs, id, stream](std::size_t, httplib::DataSink& sink) {
-                                     // Runs outside cpp-httplib's exception guard: nothing may
-                                     // escape.
-                                     try {
-                                       return next_events(*jobs, id, *stream, sink);
-                                     } catch (...) {
-                                       return false;  // ends the stream
-                                     }
-                                   });
+  res.set_chunked_content_provider("text/event-stream", [jobs, id, stream, slot, stopping](
+                                                            std::size_t, httplib::DataSink& sink) {
+    // Runs outside cpp-httplib's exception guard: nothing may escape.
+    try {
+      return next_events(*jobs, id, *stream, sink, stopping);
+    } catch (...) {
+      return false;  // ends the stream
+    }
+  });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -538,7 +653,8 @@ void Api::metrics(const httplib::Request& req, httplib::Response& res) {
   ManagerStats stats = c_.jobs->stats();
   stats.plant_steps_total += c_.sync_plant_steps->load();
   res.status = 200;
-  res.set_content(render_job_metrics(stats) + c_.metrics->render(),
+  res.set_content(render_job_metrics(stats) + c_.metrics->render() +
+                      (c_.front_metrics ? c_.front_metrics() : std::string()),
                   "text/plain; version=0.0.4; charset=utf-8");
 }
 

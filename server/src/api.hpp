@@ -28,7 +28,9 @@ struct ApiContext {
   const HttpMetrics* metrics = nullptr;
   CancelToken sync_cancel;  ///< raised at shutdown
   std::atomic<std::uint64_t>* sync_plant_steps = nullptr;
-  std::function<bool()> stopping;  ///< the service is shutting down
+  std::function<bool()> stopping;                    ///< the service is shutting down
+  std::atomic<std::size_t>* open_streams = nullptr;  ///< event streams being served
+  std::function<std::string()> front_metrics;        ///< the HTTP front's part of /metrics
 };
 
 class Api {

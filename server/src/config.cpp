@@ -81,10 +81,25 @@ std::string format_duration(std::chrono::seconds d) {
 }  // namespace
 
 const std::vector<std::string>& setting_names() {
-  static const std::vector<std::string> names{
-      "host",       "port", "threads",          "max-running-jobs",   "queue-limit",
-      "data-dir",   "db",   "checkpoint-every", "checkpoint-seconds", "retention",
-      "auth-tokens"};
+  static const std::vector<std::string> names{"host",
+                                              "port",
+                                              "threads",
+                                              "max-running-jobs",
+                                              "queue-limit",
+                                              "data-dir",
+                                              "db",
+                                              "checkpoint-every",
+                                              "checkpoint-seconds",
+                                              "retention",
+                                              "auth-tokens",
+                                              "max-connections",
+                                              "max-event-streams",
+                                              "header-timeout",
+                                              "keep-alive-timeout",
+                                              "io-timeout",
+                                              "tls-cert",
+                                              "tls-key",
+                                              "worker-nice"};
   return names;
 }
 
@@ -115,6 +130,25 @@ void apply_setting(ServerConfig& config, std::string_view name, std::string_view
     config.checkpoint_seconds = parse_seconds(value, source);
   } else if (name == "retention") {
     config.retention = parse_duration(value, source);
+  } else if (name == "max-connections" || name == "max-event-streams") {
+    const std::size_t n = parse_unsigned(value, 1'000'000, source);
+    if (n == 0) throw std::invalid_argument(std::string(source) + ": must be at least 1");
+    (name == "max-connections" ? config.max_connections : config.max_event_streams) = n;
+  } else if (name == "header-timeout" || name == "keep-alive-timeout" || name == "io-timeout") {
+    const double s = parse_seconds(value, source);
+    if (!(s >= 0.001) || s > 3600.0) {
+      throw std::invalid_argument(std::string(source) +
+                                  ": expected seconds in [0.001, 3600], got \"" +
+                                  std::string(value) + "\"");
+    }
+    (name == "header-timeout"       ? config.header_timeout
+     : name == "keep-alive-timeout" ? config.keep_alive_timeout
+                                    : config.io_timeout) = s;
+  } else if (name == "tls-cert" || name == "tls-key") {
+    if (value.empty()) throw std::invalid_argument(std::string(source) + ": empty path");
+    (name == "tls-cert" ? config.tls_cert : config.tls_key) = std::string(value);
+  } else if (name == "worker-nice") {
+    config.worker_nice = static_cast<int>(parse_unsigned(value, 19, source));
   } else {
     throw std::invalid_argument("unknown setting \"" + std::string(name) + "\"");
   }
@@ -146,6 +180,16 @@ void validate(const ServerConfig& config) {
   if (config.checkpoint_every == 0 && !(config.checkpoint_seconds > 0.0)) {
     throw std::invalid_argument("checkpoint-every 0 needs checkpoint-seconds > 0");
   }
+  if (config.max_connections == 0 || config.max_event_streams == 0) {
+    throw std::invalid_argument("max-connections and max-event-streams: must be >= 1");
+  }
+  if (config.tls_cert.empty() != config.tls_key.empty()) {
+    throw std::invalid_argument(config.tls_cert.empty() ? "tls-key needs tls-cert as well"
+                                                        : "tls-cert needs tls-key as well");
+  }
+  if (config.worker_nice < 0 || config.worker_nice > 19) {
+    throw std::invalid_argument("worker-nice: must be in [0, 19]");
+  }
 }
 
 std::string setting_value(const ServerConfig& config, std::string_view name) {
@@ -160,6 +204,14 @@ std::string setting_value(const ServerConfig& config, std::string_view name) {
   if (name == "checkpoint-seconds") return nlohmann::json(config.checkpoint_seconds).dump();
   if (name == "retention") return format_duration(config.retention);
   if (name == "auth-tokens") return config.auth_tokens_file;
+  if (name == "max-connections") return std::to_string(config.max_connections);
+  if (name == "max-event-streams") return std::to_string(config.max_event_streams);
+  if (name == "header-timeout") return nlohmann::json(config.header_timeout).dump();
+  if (name == "keep-alive-timeout") return nlohmann::json(config.keep_alive_timeout).dump();
+  if (name == "io-timeout") return nlohmann::json(config.io_timeout).dump();
+  if (name == "tls-cert") return config.tls_cert;
+  if (name == "tls-key") return config.tls_key;
+  if (name == "worker-nice") return std::to_string(config.worker_nice);
   throw std::invalid_argument("unknown setting \"" + std::string(name) + "\"");
 }
 

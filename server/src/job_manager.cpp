@@ -1,6 +1,9 @@
 #include "ehatune/server/job_manager.hpp"
 
 #include <oneapi/tbb/global_control.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
@@ -49,7 +52,8 @@ struct JobManager::Impl {
   std::unique_ptr<tbb::global_control> pool_limit;
 
   // Queue, running set, acceptance; also serialises submissions (idempotency checks). Lock order:
-  // this mutex, then the store's.
+  // this mutex, then the store's. Writers hold it across store writes (and their fsync); readers
+  // never take it: they read `view` (below) or the store's read path.
   mutable std::mutex mutex;
   std::condition_variable work_ready;
   std::deque<QueuedJob> queue;
@@ -62,6 +66,25 @@ struct JobManager::Impl {
   bool suspending = false;  ///< a shutdown with a durable store: stopped jobs stay resumable
   RecoveryReport recovery;
   std::vector<std::thread> runners;
+
+  /// What readers ask of the queue (stats, accepting, waiting_for_store), published under
+  /// `mutex` after each change and read under its own short lock.
+  struct View {
+    std::size_t queue_depth = 0;
+    std::size_t running = 0;
+    bool accepting = true;
+    std::set<std::string> parked;
+  };
+  mutable std::mutex view_mutex;
+  View view;
+
+  /// Publishes the queue's state to readers. Under `mutex`.
+  void publish() {
+    View v{queue.size(), running.size(), accepting, {}};
+    for (const QueuedJob& p : parked) v.parked.insert(p.id);
+    const std::lock_guard lock(view_mutex);
+    view = std::move(v);
+  }
 
   // Change notification for pollers and event streams.
   mutable std::mutex change_mutex;
@@ -87,6 +110,10 @@ struct JobManager::Impl {
   }
 
   void runner_loop() {
+    if (options.worker_nice > 0) {
+      // Below the HTTP threads; the oneTBB workers this thread's jobs start inherit it.
+      setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), options.worker_nice);
+    }
     for (;;) {
       QueuedJob job;
       CancelToken token;
@@ -97,6 +124,7 @@ struct JobManager::Impl {
         job = std::move(queue.front());
         queue.pop_front();
         running.emplace(job.id, token);
+        publish();
       }
       std::optional<SwarmState> swarm;
       bool store_failed = false;
@@ -124,6 +152,7 @@ struct JobManager::Impl {
         if (park_it) park(job);
         running.erase(job.id);
         if (!park_it) user_cancelled.erase(job.id);
+        publish();
       }
       bump();
     }
@@ -173,6 +202,7 @@ struct JobManager::Impl {
       queue.insert(queue.begin() + static_cast<std::ptrdiff_t>(placed++), std::move(job));
       parked.pop_front();
       work_ready.notify_one();
+      publish();
     }
     bump();
   }
@@ -322,6 +352,7 @@ JobManager::JobManager(ManagerOptions options, std::unique_ptr<JobStore> store)
         tbb::global_control::max_allowed_parallelism, impl_->options.threads);
   }
   impl_->recover();
+  impl_->publish();
   for (std::size_t k = 0; k < impl_->options.max_running_jobs; ++k) {
     impl_->runners.emplace_back([this] { impl_->runner_loop(); });
   }
@@ -362,6 +393,7 @@ SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempote
     out.job = impl_->store->insert(job);
     out.created = true;
     impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised), {}, {}, false});
+    impl_->publish();
   }
   impl_->work_ready.notify_one();
   impl_->bump();
@@ -419,6 +451,7 @@ CancelResult JobManager::cancel(const std::string& id) {
     } else if (impl_->store->find(id)) {
       result = CancelResult::already_finished;
     }
+    impl_->publish();
   }
   if (result == CancelResult::cancelled || result == CancelResult::requested) impl_->bump();
   return result;
@@ -454,11 +487,11 @@ std::uint64_t JobManager::wait_for_change(std::uint64_t seen,
 ManagerStats JobManager::stats() const {
   ManagerStats s;
   {
-    const std::lock_guard lock(impl_->mutex);
-    s.queue_depth = impl_->queue.size();
-    s.running = impl_->running.size();
-    s.accepting = impl_->accepting;
-    s.waiting_for_store = impl_->parked.size();
+    const std::lock_guard lock(impl_->view_mutex);
+    s.queue_depth = impl_->view.queue_depth;
+    s.running = impl_->view.running;
+    s.accepting = impl_->view.accepting;
+    s.waiting_for_store = impl_->view.parked.size();
   }
   s.store = impl_->store->health();
   s.jobs = impl_->store->counts();
@@ -472,14 +505,13 @@ StoreHealth JobManager::store_health() const {
 }
 
 bool JobManager::waiting_for_store(const std::string& id) const {
-  const std::lock_guard lock(impl_->mutex);
-  return std::any_of(impl_->parked.begin(), impl_->parked.end(),
-                     [&](const QueuedJob& q) { return q.id == id; });
+  const std::lock_guard lock(impl_->view_mutex);
+  return impl_->view.parked.contains(id);
 }
 
 bool JobManager::accepting() const {
-  const std::lock_guard lock(impl_->mutex);
-  return impl_->accepting;
+  const std::lock_guard lock(impl_->view_mutex);
+  return impl_->view.accepting;
 }
 
 const ManagerOptions& JobManager::options() const {
@@ -492,6 +524,7 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
     const std::lock_guard lock(impl_->mutex);
     if (!impl_->accepting) return report;
     impl_->accepting = false;
+    impl_->publish();  // refused from here on, before the store writes below
     if (impl_->store->durable()) {
       // Nothing is cancelled: the next start takes the jobs up where they are.
       report.kept_queued = impl_->queue.size();
@@ -518,6 +551,7 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
         ++report.cancelled_running;
       }
     }
+    impl_->publish();
   }
   impl_->work_ready.notify_all();
   impl_->store_retry_wake.notify_all();

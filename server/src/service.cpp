@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <mutex>
 #include <ostream>
 #include <set>
@@ -15,6 +16,7 @@
 #include "ehatune/server/routes.hpp"
 #include "ehatune/server/sync_runner.hpp"
 #include "ehatune/wire/spec_error.hpp"
+#include "http_front.hpp"
 // After Eigen: httplib.h brings <resolv.h>, whose `_res` macro breaks Eigen.
 #include <httplib.h>
 
@@ -74,6 +76,31 @@ ApiError error_for_status(const Request& req, int status, std::size_t max_body_b
   }
 }
 
+std::chrono::milliseconds to_ms(double seconds) {
+  return std::chrono::milliseconds(static_cast<std::int64_t>(std::llround(seconds * 1000.0)));
+}
+
+detail::FrontLimits front_limits(const ServerConfig& c) {
+  detail::FrontLimits l;
+  l.max_connections = c.max_connections;
+  l.header_timeout = to_ms(c.header_timeout);
+  l.keep_alive_timeout = to_ms(c.keep_alive_timeout);
+  l.io_timeout = to_ms(c.io_timeout);
+  l.warm_threads = c.http_threads;
+  l.retry_after_seconds = c.retry_after_seconds;
+  return l;
+}
+
+ManagerOptions manager_options(const ServerConfig& c, TuningRunner runner) {
+  ManagerOptions o{c.threads, c.max_running_jobs, c.queue_limit, std::move(runner)};
+  o.worker_nice = c.worker_nice;
+  return o;
+}
+
+SSL_CTX* tls_context(const ServerConfig& c) {
+  return c.tls_cert.empty() ? nullptr : detail::make_tls_context(c.tls_cert, c.tls_key);
+}
+
 }  // namespace
 
 struct Service::Impl {
@@ -85,8 +112,9 @@ struct Service::Impl {
   SyncRunner sync;
   std::atomic<std::uint64_t> sync_plant_steps{0};
   CancelToken sync_cancel;
+  std::atomic<std::size_t> open_streams{0};  ///< event streams being served
   detail::Api api;
-  httplib::Server http;
+  detail::FrontServer http;
   int port = -1;
 
   std::atomic<bool> stopping{false};
@@ -98,23 +126,48 @@ struct Service::Impl {
   Impl(ServerConfig c, ServiceOptions options)
       : config((validate(c), std::move(c))),
         access_log(options.access_log),
-        jobs(ManagerOptions{config.threads, config.max_running_jobs, config.queue_limit,
-                            std::move(options.runner)},
+        jobs(manager_options(config, std::move(options.runner)),
              options.store ? std::move(options.store) : make_memory_job_store()),
         sync(config.sync_workers, config.sync_queue_limit),
         api(detail::ApiContext{&config, &jobs, &sync, &metrics, sync_cancel, &sync_plant_steps,
-                               [this] { return stopping.load(); }}) {
+                               [this] { return stopping.load(); }, &open_streams,
+                               [this] { return front_metrics(); }}),
+        http(front_limits(config), tls_context(config)) {
     configure_http();
     register_routes();
   }
 
+  /// The front's gauges and counters for /metrics.
+  std::string front_metrics() const {
+    const detail::FrontStats f = http.stats();
+    std::string out;
+    const auto metric = [&out](const char* name, const char* type, const char* help,
+                               std::uint64_t value) {
+      out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" +
+             name + " " + std::to_string(value) + "\n";
+    };
+    metric("ehatune_http_open_connections", "gauge", "Connections open.", f.open_connections);
+    metric("ehatune_http_connections_total", "counter", "Connections served.",
+           f.accepted_connections);
+    metric("ehatune_http_refused_connections_total", "counter",
+           "Connections answered 503 over max-connections.", f.refused_connections);
+    metric("ehatune_http_header_timeouts_total", "counter",
+           "Requests whose headers did not arrive within header-timeout.", f.header_timeouts);
+    metric("ehatune_event_streams", "gauge", "Event streams being followed.", open_streams.load());
+    return out;
+  }
+
   void configure_http() {
-    const std::size_t http_threads = config.http_threads;
-    http.new_task_queue = [http_threads] { return new httplib::ThreadPool(http_threads); };
+    // Connections, keep-alive, timeouts and TLS: FrontServer (http_front.hpp). These two set the
+    // socket's SO_RCVTIMEO/SO_SNDTIMEO, which bound blocking TLS reads and writes.
+    const auto io = to_ms(config.io_timeout);
     http.set_payload_max_length(config.max_body_bytes);
-    http.set_keep_alive_timeout(2);  // idle connections hold a thread, and delay shutdown
-    http.set_read_timeout(10);
-    http.set_write_timeout(10);
+    http.set_read_timeout(io);
+    http.set_write_timeout(io);
+    // What the Keep-Alive header announces; FrontServer closes idle connections itself.
+    http.set_keep_alive_timeout(
+        static_cast<time_t>(std::max(1.0, std::ceil(config.keep_alive_timeout))));
+    http.set_keep_alive_max_count(10000);  // requests per connection (cpp-httplib's default: 5)
 
     http.set_pre_routing_handler([this](const Request& req, Response& res) {
       t_request = RequestScope{SteadyClock::now(), "unmatched"};
@@ -334,6 +387,8 @@ int Service::bind() {
   } else {
     s.port = s.http.bind_to_port(s.config.host, s.config.port) ? s.config.port : -1;
   }
+  // cpp-httplib listens with a backlog of 5: a burst of clients would wait for SYN retries.
+  if (s.port > 0) s.http.widen_backlog(1024);
   if (s.port <= 0) {
     throw std::runtime_error("cannot listen on " + s.config.host + ":" +
                              std::to_string(s.config.port));
@@ -357,15 +412,21 @@ JobManager::ShutdownReport Service::shutdown() {
   s.shutdown_report = s.jobs.begin_shutdown();
   s.sync_cancel.cancel();
   s.sync.stop();
-  // 2. Close the listener. listen() returns once the requests in flight are answered; event
-  //    streams notice at their next poll. listen() may not have started its loop yet.
+  // 2. Event streams send their final `stopping` event and end (they wake at the manager's
+  //    change above); idle keep-alive connections close now.
+  s.http.wake_all();
+  for (int i = 0; i < 200 && s.open_streams.load() > 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  // 3. Close the listener. listen() returns once the requests in flight are answered.
+  //    listen() may not have started its loop yet.
   if (s.listening) {
     for (int i = 0; i < 200 && s.listening && !s.http.is_running(); ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   }
   s.http.stop();
-  // 3. Wait for the runners.
+  // 4. Wait for the runners.
   s.jobs.join();
   s.shut_down = true;
   return s.shutdown_report;

@@ -22,7 +22,7 @@ struct ServerConfig {
   std::size_t max_running_jobs = 2;  ///< K: tuning jobs running at once
   std::size_t queue_limit = 64;      ///< Q: jobs waiting beyond the running ones; then 429
   std::size_t max_body_bytes = std::size_t{1} << 20;  ///< request bodies above this: 413
-  std::size_t http_threads = 16;     ///< connections served at once (event streams hold one)
+  std::size_t http_threads = 16;                      ///< connection threads kept ready when idle
   std::size_t sync_workers = 2;      ///< threads for /v1/simulate and /v1/ziegler-nichols
   std::size_t sync_queue_limit = 8;  ///< synchronous requests waiting beyond those; then 429
   /// Synchronous requests may take at most this many RK4 steps (a simulation T/h; Ziegler-Nichols
@@ -38,6 +38,18 @@ struct ServerConfig {
   double checkpoint_seconds = 0.0;    ///< ... or once this many seconds passed (0: off)
   std::chrono::seconds retention{0};  ///< finished jobs are deleted this long after (0: kept)
 
+  // The HTTP front (README "HTTP API", Limits; http_front.hpp).
+  std::size_t max_connections = 1024;   ///< open at once; one more is answered 503 and closed
+  std::size_t max_event_streams = 256;  ///< event-stream followers at once; beyond: 503
+  double header_timeout = 5.0;          ///< [s] request line + headers from the first byte; 408
+  double keep_alive_timeout = 5.0;      ///< [s] an idle keep-alive connection is closed after this
+  double io_timeout = 10.0;             ///< [s] a stalled body read or answer write: closed
+  std::string tls_cert;                 ///< PEM certificate (chain); with tls_key: HTTPS only
+  std::string tls_key;                  ///< PEM private key of tls_cert
+  /// Nice increment of the job runners and their oneTBB workers (0..19), so that HTTP requests
+  /// never queue behind simulations on a busy machine; 0 leaves them at the service's priority.
+  int worker_nice = 10;
+
   // Bearer-token authentication of the /v1 routes (auth.hpp).
   std::string auth_tokens_file;          ///< one token per line; empty: no authentication
   std::vector<std::string> auth_tokens;  ///< the tokens read from it (load_auth_tokens)
@@ -46,7 +58,8 @@ struct ServerConfig {
 /// The settings users may give, as `--name` flags, `EHATUNE_NAME` variables (upper case, `-` as
 /// `_`) and `name = value` lines of a config file (config_file.hpp): host, port, threads,
 /// max-running-jobs, queue-limit, data-dir, db, checkpoint-every, checkpoint-seconds, retention,
-/// auth-tokens.
+/// auth-tokens, max-connections, max-event-streams, header-timeout, keep-alive-timeout,
+/// io-timeout, tls-cert, tls-key, worker-nice.
 [[nodiscard]] const std::vector<std::string>& setting_names();
 
 /// Sets `name` (one of setting_names()) from text. `source` names where the value came from in

@@ -60,6 +60,9 @@ struct ManagerOptions {
   /// every try up to store_retry_max, and starts again once a look finds the store writing.
   std::chrono::milliseconds store_retry{1000};
   std::chrono::milliseconds store_retry_max{60000};
+  /// Nice increment of the runner threads (and so of the oneTBB workers they start), so that
+  /// the HTTP threads never queue behind simulations; 0: the process's own priority.
+  int worker_nice = 0;
 };
 
 /// Why a submission was refused.
