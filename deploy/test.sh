@@ -7,5 +7,10 @@ ehatune_install_missing "${EHATUNE_TEST_PACKAGES[@]}"
 werror=OFF
 [ -n "${CI:-}" ] && werror=ON
 ehatune_build -DEHATUNE_BUILD_TESTS=ON -DEHATUNE_WARNINGS_AS_ERRORS="$werror"
+# The dashboard's browser test drives Debian's chromium with playwright-core, installed from
+# tests/browser/package-lock.json into the build tree (the source tree stays clean). Debian's
+# nodejs comes without npm; NodeSource's bundles it.
+command -v npm > /dev/null || _ehatune_apt_install npm
+(cd "$EHATUNE_BUILD/tests/browser" && npm ci --no-audit --no-fund --loglevel=error)
 cd "$EHATUNE_BUILD"
 ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"

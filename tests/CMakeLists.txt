@@ -154,6 +154,21 @@ set_tests_properties(installed_client_example PROPERTIES TIMEOUT 600 RESOURCE_LO
 # --- dashboard (server/ui/, the export formats) -------------------------------------------------
 # The export formats byte for byte: trace and history CSV, the gains as C header and Structured Text.
 ehatune_add_test(test_dashboard_exports test_dashboard_exports.cpp LIBS ehatune::wire)
+# The page and assets as built (ETag, 304), GET /v1/spec/default, ?format= on result and history.
+ehatune_add_test(test_dashboard_server test_dashboard_server.cpp
+                 LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB)
+target_compile_definitions(test_dashboard_server PRIVATE EHATUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           EHATUNE_CHARTJS="${EHATUNE_CHARTJS}")
+# The dashboard in headless Debian Chromium against the real `ehatune serve` (playwright-core from
+# tests/browser/package-lock.json, which deploy/test.sh installs here with `npm ci`; about 15 s).
+configure_file(browser/package.json browser/package.json COPYONLY)
+configure_file(browser/package-lock.json browser/package-lock.json COPYONLY)
+add_test(NAME test_dashboard_browser
+         COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard.test.mjs
+                 --binary $<TARGET_FILE:ehatune>
+                 --modules ${CMAKE_CURRENT_BINARY_DIR}/browser/node_modules
+                 --artifacts ${CMAKE_CURRENT_BINARY_DIR}/browser/artifacts)
+set_tests_properties(test_dashboard_browser PROPERTIES TIMEOUT 180 LABELS browser COST 50)
 # --- end dashboard -------------------------------------------------------------------------------
 
 # --- replicas (PostgreSQL job store, leases, fail-over) -----------------------------------------
