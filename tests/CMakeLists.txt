@@ -45,7 +45,8 @@ ehatune_add_test(test_job_spec test_job_spec.cpp LIBS ehatune::wire)
 ehatune_add_test(test_result_json test_result_json.cpp LIBS ehatune::wire)
 # Runs the real binary on temporary spec files.
 ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::wire)
-target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>"
+                                            EHATUNE_PROJECT_VERSION="${PROJECT_VERSION}")
 add_dependencies(test_cli ehatune)
 # --- end spec and cli ----------------------------------------------------------------------------
 

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -182,6 +183,130 @@ TEST_F(CliTest, UsageErrorsExitTwo) {
   EXPECT_EQ(threads.exit_code, kBadUsage);
   EXPECT_NE(threads.err.find("--threads"), std::string::npos) << threads.err;
   EXPECT_EQ(run("tune " + quote(spec) + " --threads").exit_code, kBadUsage);
+}
+
+// ---------------------------------------------------------------------------------------------
+// help, version, suggestions, completion (CLI11)
+
+TEST_F(CliTest, VersionIsTheProjectVersion) {
+  const RunResult r = run("--version");
+  EXPECT_EQ(r.exit_code, kOk) << r.err;
+  EXPECT_TRUE(r.out.starts_with(std::string("ehatune ") + EHATUNE_PROJECT_VERSION)) << r.out;
+  EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << r.out;  // one line
+  EXPECT_EQ(r.err, "");
+}
+
+TEST_F(CliTest, EveryCommandHasHelpWithItsOptionsAndAnExample) {
+  const RunResult top = run("--help");
+  ASSERT_EQ(top.exit_code, kOk) << top.err;
+  EXPECT_EQ(run("help").out, top.out);
+  const std::vector<std::string> commands{"paper",   "simulate", "tune",   "spec",
+                                          "serve",   "submit",   "wait",   "status",
+                                          "history", "result",   "cancel", "list"};
+  for (const std::string& c : commands) {
+    SCOPED_TRACE(c);
+    EXPECT_NE(top.out.find("\n  " + c + " "), std::string::npos) << top.out;
+    const RunResult flag = run(c + " --help");
+    EXPECT_EQ(flag.exit_code, kOk) << flag.err;
+    EXPECT_NE(flag.out.find("usage: ehatune " + c), std::string::npos) << flag.out;
+    EXPECT_NE(flag.out.find("Example:\n  ehatune " + c), std::string::npos) << flag.out;
+    EXPECT_NE(flag.out.find("-h,--help"), std::string::npos) << flag.out;
+    const RunResult topic = run("help " + c);
+    EXPECT_EQ(topic.exit_code, kOk) << topic.err;
+    EXPECT_EQ(topic.out, flag.out);
+  }
+  const RunResult tune = run("tune --help");
+  EXPECT_NE(tune.out.find("--threads N"), std::string::npos) << tune.out;
+  EXPECT_NE(tune.out.find("--quiet"), std::string::npos) << tune.out;
+  const RunResult result = run("result --help");
+  for (const char* o :
+       {"--url URL", "--token T", "--timeout S", "--cacert FILE", "--output json|table|csv"}) {
+    EXPECT_NE(result.out.find(o), std::string::npos) << o << "\n" << result.out;
+  }
+  // serve's flags are the server's settings (server::setting_names()), with their variables.
+  const RunResult serve = run("serve --help");
+  for (const char* o : {"--port PORT", "[EHATUNE_PORT]", "--config FILE", "--print-config"}) {
+    EXPECT_NE(serve.out.find(o), std::string::npos) << o << "\n" << serve.out;
+  }
+  const RunResult unknown = run("help frobnicate");
+  EXPECT_EQ(unknown.exit_code, kBadUsage);
+  EXPECT_NE(unknown.err.find("unknown command \"frobnicate\""), std::string::npos);
+}
+
+TEST_F(CliTest, MisspellingsGetASuggestionAndMissingArgumentsTheUsage) {
+  const RunResult command = run("tnue spec.json");
+  EXPECT_EQ(command.exit_code, kBadUsage);
+  EXPECT_NE(command.err.find("did you mean `ehatune tune`?"), std::string::npos) << command.err;
+  EXPECT_EQ(command.out, "");
+
+  const std::string spec = write("spec.json", "{}");
+  const RunResult option = run("tune " + quote(spec) + " --thread 2");
+  EXPECT_EQ(option.exit_code, kBadUsage);
+  EXPECT_NE(option.err.find("did you mean --threads?"), std::string::npos) << option.err;
+  EXPECT_NE(option.err.find("usage: ehatune tune"), std::string::npos) << option.err;
+
+  const RunResult missing = run("tune");
+  EXPECT_EQ(missing.exit_code, kBadUsage);
+  EXPECT_NE(missing.err.find("SPEC.json is required"), std::string::npos) << missing.err;
+  EXPECT_NE(missing.err.find("usage: ehatune tune [options] SPEC.json"), std::string::npos)
+      << missing.err;
+  EXPECT_NE(missing.err.find("ehatune tune --help"), std::string::npos) << missing.err;
+
+  const RunResult value = run("history job-1 --since");
+  EXPECT_EQ(value.exit_code, kBadUsage);
+  EXPECT_NE(value.err.find("usage: ehatune history"), std::string::npos) << value.err;
+
+  const RunResult choice = run("result job-1 --output yaml");
+  EXPECT_EQ(choice.exit_code, kBadUsage);
+  EXPECT_NE(choice.err.find("yaml"), std::string::npos) << choice.err;
+}
+
+TEST_F(CliTest, CompletionScriptsOfferEveryCommandAndOption) {
+  const fs::path bash = dir_ / "ehatune.bash";
+  const RunResult b = run("completion bash --file " + quote(bash.string()));
+  ASSERT_EQ(b.exit_code, kOk) << b.err;
+  const std::string script = read_file(bash);
+  EXPECT_EQ(script, run("completion bash").out);
+  EXPECT_NE(script.find("complete -o filenames -F _ehatune ehatune"), std::string::npos);
+  for (const char* word : {"paper", "simulate", "tune", "spec", "serve", "submit", "wait", "status",
+                           "history", "result", "cancel", "list", "--threads", "--wait-timeout",
+                           "--cacert", "--print-config", "--version"}) {
+    EXPECT_NE(script.find(word), std::string::npos) << word;
+  }
+  // It is valid bash, and completes a command and an option's choices.
+  const std::string complete =
+      "source " + quote(bash.string()) +
+      "; COMP_WORDS=(ehatune su); COMP_CWORD=1; _ehatune; echo \"${COMPREPLY[*]}\";"
+      " COMP_WORDS=(ehatune result job-1 --output ''); COMP_CWORD=4; _ehatune;"
+      " echo \"${COMPREPLY[*]}\"";
+  const RunResult words = run_shell(
+      "bash -c " + quote(complete) + " >" + quote((dir_ / "words.txt").string()) + " 2>&1",
+      dir_ / "words.txt", "");
+  EXPECT_EQ(words.exit_code, kOk) << words.out;
+  EXPECT_EQ(words.out, "submit\njson table csv\n");
+
+  const RunResult zsh = run("completion zsh");
+  ASSERT_EQ(zsh.exit_code, kOk) << zsh.err;
+  EXPECT_TRUE(zsh.out.starts_with("#compdef ehatune\n")) << zsh.out.substr(0, 100);
+  EXPECT_NE(zsh.out.find("'--output[output (table on a terminal, else json; csv\\: trace or "
+                         "history)]:json|table|csv:(json table csv)'"),
+            std::string::npos)
+      << zsh.out;
+  EXPECT_EQ(run("completion fish").exit_code, kBadUsage);
+}
+
+TEST_F(CliTest, SimulateCsvIsTheTrace) {
+  const std::string spec =
+      write("short.json", R"({"simulation": {"duration": 0.02, "trace_points": 10}})");
+  const RunResult j = run("simulate " + quote(spec));
+  ASSERT_EQ(j.exit_code, kOk) << j.err;
+  const json trace = stdout_json(j)["trace"];
+  const RunResult csv = run("simulate " + quote(spec) + " --output csv");
+  ASSERT_EQ(csv.exit_code, kOk) << csv.err;
+  ASSERT_TRUE(csv.out.starts_with("t,x_r,x_p,e,u\n")) << csv.out;
+  EXPECT_EQ(static_cast<std::size_t>(std::count(csv.out.begin(), csv.out.end(), '\n')),
+            trace["t"].size() + 1)
+      << csv.out;
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 #pragma once
-// A small parser for `command POSITIONAL... --flag --key value` command lines.
+// What a subcommand was given, after CLI11 (command_line.cpp) has parsed and checked the command
+// line: its flags, its options' values (as text) and its positional arguments.
 
 #include <map>
 #include <optional>
@@ -18,17 +19,22 @@ class UsageError : public std::runtime_error {
 
 class Arguments {
  public:
-  /// `flags` take no value, `options` take one (`--key value` or `--key=value`).
-  Arguments(const std::vector<std::string>& args, std::set<std::string> flags,
-            std::set<std::string> options);
+  Arguments() = default;
+  /// `flags`: the flags given (names without "--"); `options`: name -> value of the options
+  /// given; `positional`: the positional arguments in order.
+  Arguments(std::set<std::string> flags, std::map<std::string, std::string> options,
+            std::vector<std::string> positional)
+      : flags_(std::move(flags)),
+        options_(std::move(options)),
+        positional_(std::move(positional)) {}
 
   [[nodiscard]] bool flag(const std::string& name) const { return flags_.contains(name); }
   [[nodiscard]] std::optional<std::string> option(const std::string& name) const;
+  /// Every option given, by name.
+  [[nodiscard]] const std::map<std::string, std::string>& options() const { return options_; }
   /// An option as an unsigned integer, or `fallback`; throws UsageError when not a number.
   [[nodiscard]] std::size_t unsigned_option(const std::string& name, std::size_t fallback) const;
   [[nodiscard]] const std::vector<std::string>& positional() const { return positional_; }
-  /// Exactly `count` positional arguments, else UsageError naming `what`.
-  void expect_positional(std::size_t count, const std::string& what) const;
 
  private:
   std::set<std::string> flags_;

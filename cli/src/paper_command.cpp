@@ -45,10 +45,7 @@ PaperReportRow row_of(const std::string& name, const client::ControllerGains& g,
 
 }  // namespace
 
-int paper_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {"json", "no-warm-start", "quiet", "local"},
-                    remote_options({"threads", "seed"}));
-  a.expect_positional(0, "no positional arguments");
+int paper_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const bool json = json_output(a);
   if (wants_service(a)) {
     if (a.option("threads")) {

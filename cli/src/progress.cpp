@@ -66,8 +66,7 @@ void ProgressDisplay::start(const std::string& status) {
     line.append("0/" + std::to_string(total_) + "  " + id_ + " " + status);
     draw(line);
   } else {
-    out_ << "following " << id_ << " (" << status << ", " << total_ << " iterations)\n"
-         << std::flush;
+    out_ << id_ << " " << status << ", " << total_ << " iterations\n" << std::flush;
   }
 }
 
@@ -118,19 +117,31 @@ void ProgressDisplay::break_line() {
 }
 
 void ProgressDisplay::finish(const client::JobInfo& job) {
+  ProgressSummary s;
+  s.status = std::string(client::to_string(job.status));
+  s.iteration = job.progress.iteration;
+  s.iterations = job.progress.iterations;
+  s.evaluations = job.progress.evaluations;
+  s.best_cost = job.best_cost;
+  s.elapsed_seconds = job.progress.elapsed_seconds;
+  s.error_message = job.error_message;
+  finish(s);
+}
+
+void ProgressDisplay::finish(const ProgressSummary& s) {
   break_line();
   char buf[64];
-  out_ << job.id << " " << client::to_string(job.status) << ": " << job.progress.iteration << "/"
-       << job.progress.iterations << " iterations, " << job.progress.evaluations << " evaluations";
-  if (job.best_cost) {
-    std::snprintf(buf, sizeof buf, "%.8g", *job.best_cost);
+  out_ << id_ << " " << s.status << ": " << s.iteration << "/" << s.iterations << " iterations, "
+       << s.evaluations << " evaluations";
+  if (s.best_cost) {
+    std::snprintf(buf, sizeof buf, "%.8g", *s.best_cost);
     out_ << ", gbest " << buf;
   }
-  if (job.progress.elapsed_seconds) {
-    std::snprintf(buf, sizeof buf, "%.1f", *job.progress.elapsed_seconds);
+  if (s.elapsed_seconds) {
+    std::snprintf(buf, sizeof buf, "%.1f", *s.elapsed_seconds);
     out_ << ", " << buf << " s";
   }
-  if (job.error_message) out_ << " (" << *job.error_message << ")";
+  if (s.error_message && !s.error_message->empty()) out_ << " (" << *s.error_message << ")";
   out_ << "\n" << std::flush;
 }
 

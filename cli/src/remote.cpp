@@ -90,11 +90,6 @@ bool ask_yes(const std::string& question) {
 
 }  // namespace
 
-std::set<std::string> remote_options(std::set<std::string> more) {
-  more.insert({"url", "token", "timeout", "output"});
-  return more;
-}
-
 bool wants_service(const Arguments& a) {
   if (a.flag("local")) return false;
   return a.option("url").has_value() || env("EHATUNE_URL") != nullptr;
@@ -107,6 +102,8 @@ client::Client make_client(const Arguments& a) {
   client::ClientOptions options;
   if (const char* t = env("EHATUNE_TOKEN")) options.bearer_token = t;
   if (const auto t = a.option("token")) options.bearer_token = *t;
+  if (const char* f = env("EHATUNE_CACERT")) options.ca_file = f;
+  if (const auto f = a.option("cacert")) options.ca_file = *f;
   if (const auto t = a.option("timeout")) {
     double seconds = 0;
     const auto [ptr, ec] = std::from_chars(t->data(), t->data() + t->size(), seconds);
@@ -137,7 +134,8 @@ OutputFormat output_format(const Arguments& a, const std::ostream& out,
   if (const auto o = a.option("output")) {
     if (*o == "json") return OutputFormat::json;
     if (*o == "table") return OutputFormat::table;
-    throw UsageError("--output expects json or table, got \"" + *o + "\"");
+    if (*o == "csv") return OutputFormat::csv;
+    throw UsageError("--output expects json, table or csv, got \"" + *o + "\"");
   }
   return is_terminal(out) ? OutputFormat::table : when_not_terminal;
 }

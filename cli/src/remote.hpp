@@ -1,7 +1,7 @@
 #pragma once
 // What the commands that talk to the service share: the client from --url / EHATUNE_URL,
-// --token / EHATUNE_TOKEN and --timeout; --output; exit codes and messages for client errors;
-// following a job with a progress display and Ctrl-C handling.
+// --token / EHATUNE_TOKEN, --timeout and --cacert / EHATUNE_CACERT; --output; exit codes and
+// messages for client errors; following a job with a progress display and Ctrl-C handling.
 
 #include <chrono>
 #include <iosfwd>
@@ -17,19 +17,19 @@ namespace ehatune::cli {
 /// The service URL when neither --url nor EHATUNE_URL gives one.
 inline constexpr const char* kDefaultUrl = "http://127.0.0.1:8080";
 
-/// The options every service command takes: url, token, timeout, output.
-[[nodiscard]] std::set<std::string> remote_options(std::set<std::string> more = {});
-
 /// True when the command should go to the service: --url given or EHATUNE_URL set (and no
 /// --local flag).
 [[nodiscard]] bool wants_service(const Arguments& a);
 
 /// The client of --url (else EHATUNE_URL, else kDefaultUrl), with --token (else EHATUNE_TOKEN)
-/// and --timeout SECONDS per request (default 30). Throws UsageError for a bad URL or timeout.
+/// --timeout SECONDS per request (default 30) and --cacert FILE (else EHATUNE_CACERT: the CA
+/// bundle an https URL is checked against; empty: the system's). Throws UsageError for a bad URL
+/// or timeout.
 [[nodiscard]] client::Client make_client(const Arguments& a);
 
-enum class OutputFormat { json, table };
-/// --output json|table; without it, `table` when `out` is a terminal, else `json`.
+enum class OutputFormat { json, table, csv };
+/// --output json|table|csv (CLI11 has checked which the command accepts); without it, `table` when
+/// `out` is a terminal, else `json`.
 [[nodiscard]] OutputFormat output_format(const Arguments& a, const std::ostream& out,
                                          OutputFormat when_not_terminal = OutputFormat::json);
 

@@ -6,6 +6,7 @@
 
 #include "commands.hpp"
 #include "ehatune/cli/command_line.hpp"
+#include "ehatune/wire/export_formats.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "remote.hpp"
 #include "remote_tables.hpp"
@@ -171,9 +172,7 @@ void print_simulation_table(const client::SimulationResult& r, std::ostream& out
 // ---------------------------------------------------------------------------------------------
 // commands
 
-int submit_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {"wait", "quiet"}, remote_options({"idempotency-key", "wait-timeout"}));
-  a.expect_positional(1, "SPEC.json");
+int submit_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   const Client c = make_client(a);
   const json spec = read_spec_document(a.positional()[0]);
@@ -199,9 +198,7 @@ int submit_command(const std::vector<std::string>& args, std::ostream& out, std:
   return follow_exit(r, c, job->id, "submit", err);
 }
 
-int wait_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {"quiet"}, remote_options({"wait-timeout"}));
-  a.expect_positional(1, "a job id");
+int wait_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   const Client c = make_client(a);
   const std::string& id = a.positional()[0];
@@ -218,9 +215,7 @@ int wait_command(const std::vector<std::string>& args, std::ostream& out, std::o
   return follow_exit(r, c, id, "wait", err);
 }
 
-int status_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {}, remote_options());
-  a.expect_positional(1, "a job id");
+int status_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   const auto job = make_client(a).get(a.positional()[0]);
   if (!job) return report_error("status", job.error(), err);
@@ -228,30 +223,32 @@ int status_command(const std::vector<std::string>& args, std::ostream& out, std:
   return exit_code_of(*job);
 }
 
-int history_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {}, remote_options({"since"}));
-  a.expect_positional(1, "a job id");
+int history_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   const auto h = make_client(a).history(a.positional()[0], a.unsigned_option("since", 0));
   if (!h) return report_error("history", h.error(), err);
-  format == OutputFormat::json ? print_json(h->raw, out) : print_history_table(*h, out);
+  if (format == OutputFormat::csv) {
+    out << wire::history_csv(h->raw.at("history"));
+  } else {
+    format == OutputFormat::json ? print_json(h->raw, out) : print_history_table(*h, out);
+  }
   return kExitOk;
 }
 
-int result_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {}, remote_options());
-  a.expect_positional(1, "a job id");
+int result_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   const std::string& id = a.positional()[0];
   const auto r = make_client(a).result(id);
   if (!r) return report_error("result", r.error(), err);
-  format == OutputFormat::json ? print_json(r->raw, out) : print_result_table(id, *r, out);
+  if (format == OutputFormat::csv) {
+    out << wire::trace_csv(r->raw);  // the trace of the best gains
+  } else {
+    format == OutputFormat::json ? print_json(r->raw, out) : print_result_table(id, *r, out);
+  }
   return r->status == SimStatus::ok ? kExitOk : kExitJobFailed;
 }
 
-int cancel_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {}, remote_options());
-  a.expect_positional(1, "a job id");
+int cancel_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   const auto job = make_client(a).cancel(a.positional()[0]);
   if (!job) return report_error("cancel", job.error(), err);
@@ -259,9 +256,7 @@ int cancel_command(const std::vector<std::string>& args, std::ostream& out, std:
   return kExitOk;
 }
 
-int list_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const Arguments a(args, {}, remote_options({"status", "limit", "cursor"}));
-  a.expect_positional(0, "no positional arguments");
+int list_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   client::ListQuery q;
   if (const auto s = a.option("status")) {
@@ -285,7 +280,11 @@ int remote_simulate(const Arguments& a, std::ostream& out, std::ostream& err) {
   const Client c = make_client(a);
   const auto r = c.simulate(read_spec_document(a.positional()[0]));
   if (!r) return report_error("simulate", r.error(), err);
-  format == OutputFormat::json ? print_json(r->raw, out) : print_simulation_table(*r, out);
+  if (format == OutputFormat::csv) {
+    out << wire::trace_csv(r->raw);
+  } else {
+    format == OutputFormat::json ? print_json(r->raw, out) : print_simulation_table(*r, out);
+  }
   return r->status == SimStatus::ok ? kExitOk : kExitJobFailed;
 }
 

@@ -11,17 +11,12 @@
 
 namespace ehatune::cli {
 
-int serve_command(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  const auto& names = server::setting_names();
-  std::set<std::string> options(names.begin(), names.end());
-  options.insert("config");
-  const Arguments a(args, {"print-config"}, options);
-  if (!a.positional().empty()) throw UsageError("serve takes no positional arguments");
-  // Flags > environment > config file > defaults.
-  std::map<std::string, std::string> flags;
-  for (const std::string& name : options) {
-    if (const auto value = a.option(name)) flags[name] = *value;
-  }
+// The command line only collects the flags (command_line.cpp declares one per
+// server::setting_names() entry, plus --config and --print-config); the server's own parser
+// resolves them with the environment and the config file (flags > environment > file > defaults)
+// and checks them.
+int serve_command(const Arguments& a, std::ostream& out, std::ostream& err) {
+  const std::map<std::string, std::string>& flags = a.options();
   server::EffectiveConfig effective;
   try {
     effective = server::resolve_config(flags, [](const char* name) { return std::getenv(name); });

@@ -252,16 +252,9 @@ struct JobManager::Impl {
       }
       count(0, t.best.result.plant_steps);  // the final run of the best gains
 
-      nlohmann::json result = wire::to_json(t, spec);
-      if (job.resume) {
-        // run_tuning reports the iterations of this run; the result has the whole history.
-        nlohmann::json history = nlohmann::json::array();
-        for (const nlohmann::json& e : job.history) history.push_back(e);
-        for (const IterationReport& r : t.history) history.push_back(wire::to_json(r, mapping));
-        result["history"] = std::move(history);
-      }
-      result["spec"] = job.normalised;  // exactly what `ehatune tune` prints
-      out.result = std::move(result);
+      // run_tuning reports the iterations of this run; the result has the whole history. Its spec
+      // is the normalised one, exactly what `ehatune tune` prints.
+      out.result = wire::to_json(t, spec, job.resume ? job.history : std::vector<nlohmann::json>{});
       out.stop_reason = std::string(to_string(t.stop));
       const std::size_t done = t.swarm ? t.swarm->iteration : (t.ziegler_nichols ? 1 : 0);
       out.progress = JobProgress{done, iteration_budget(spec), t.evaluations};

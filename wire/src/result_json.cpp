@@ -1,5 +1,7 @@
 #include "ehatune/wire/result_json.hpp"
 
+#include "ehatune/wire/job_spec_json.hpp"
+
 #include <cmath>
 
 namespace ehatune::wire {
@@ -123,9 +125,11 @@ json to_json(const SimulationOutcome& o) {
   };
 }
 
-json to_json(const TuningOutcome& o, const JobSpec& spec) {
+json to_json(const TuningOutcome& o, const JobSpec& spec,
+             const std::vector<json>& earlier_history) {
   const ParameterMapping mapping(spec.tuner.dimensions);
   json history = json::array();
+  for (const json& e : earlier_history) history.push_back(e);
   for (const IterationReport& r : o.history) history.push_back(to_json(r, mapping));
   json out{
       {"method", to_string(o.method)},
@@ -139,6 +143,7 @@ json to_json(const TuningOutcome& o, const JobSpec& spec) {
       {"history", history},
       {"evaluations", o.evaluations},
       {"elapsed_seconds", o.elapsed_seconds},
+      {"spec", to_json(spec)},
   };
   if (o.swarm) {
     out["iterations"] = o.swarm->iteration;

@@ -59,6 +59,9 @@ struct ClientOptions {
   RetryPolicy retry{};
   /// Sent as `Authorization: Bearer <token>` when not empty.
   std::string bearer_token;
+  /// PEM file of the CA certificates an https server's certificate is checked against; empty:
+  /// the system's CA store.
+  std::string ca_file;
   std::string user_agent = "ehatune-client/0.1.0";
 };
 

@@ -22,8 +22,12 @@ namespace ehatune::wire {
 [[nodiscard]] nlohmann::json to_json(const ZieglerNicholsResult& zn);
 /// `{status, message, time_reached, plant_steps, cost, metrics, trace}` of one run.
 [[nodiscard]] nlohmann::json to_json(const SimulationOutcome& outcome);
-/// The result of a tuning job: gains, cost, status, metrics, trace, history, evaluations, stop
-/// reason, elapsed seconds (and the ZN experiment for that method).
-[[nodiscard]] nlohmann::json to_json(const TuningOutcome& outcome, const JobSpec& spec);
+/// The result of a tuning job, what `ehatune tune` prints and `GET /v1/jobs/{id}/result` answers:
+/// gains, cost, status, metrics, trace, history, evaluations, stop reason, elapsed seconds, the
+/// normalised spec (and the ZN experiment for that method). `earlier_history`: the entries of
+/// the iterations before a resume (as to_json(IterationReport) wrote them; the outcome carries
+/// only the iterations it ran), so the history is the whole run's.
+[[nodiscard]] nlohmann::json to_json(const TuningOutcome& outcome, const JobSpec& spec,
+                                     const std::vector<nlohmann::json>& earlier_history = {});
 
 }  // namespace ehatune::wire
