@@ -179,6 +179,15 @@ ehatune_add_test(test_postgres_job_store test_postgres_job_store.cpp
                  LIBS ehatune::server PkgConfig::LIBPQ SINGLE_PROCESS)
 target_include_directories(test_postgres_job_store PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 set_tests_properties(test_postgres_job_store PROPERTIES LABELS postgres TIMEOUT 300)
+# Real `ehatune serve` replicas on one database: SIGKILL, SIGSTOP, the database restarted, a
+# network partition (ip netns, as root).
+ehatune_add_test(test_postgres_replicas test_postgres_replicas.cpp
+                 LIBS ehatune::server ehatune::wire PkgConfig::LIBPQ PkgConfig::HTTPLIB
+                 SINGLE_PROCESS)
+target_include_directories(test_postgres_replicas PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+target_compile_definitions(test_postgres_replicas PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_postgres_replicas ehatune)
+set_tests_properties(test_postgres_replicas PROPERTIES LABELS postgres TIMEOUT 400 COST 90)
 # --- end replicas --------------------------------------------------------------------------------
 
 # The long tests start first (ctest runs the highest COST first), so that they overlap the many

@@ -1,5 +1,7 @@
 #include "ehatune/server/config.hpp"
 
+#include "ehatune/server/postgres_job_store.hpp"
+
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -99,7 +101,10 @@ const std::vector<std::string>& setting_names() {
                                               "io-timeout",
                                               "tls-cert",
                                               "tls-key",
-                                              "worker-nice"};
+                                              "worker-nice",
+                                              "lease-seconds",
+                                              "replica-id",
+                                              "db-password"};
   return names;
 }
 
@@ -149,6 +154,14 @@ void apply_setting(ServerConfig& config, std::string_view name, std::string_view
     (name == "tls-cert" ? config.tls_cert : config.tls_key) = std::string(value);
   } else if (name == "worker-nice") {
     config.worker_nice = static_cast<int>(parse_unsigned(value, 19, source));
+  } else if (name == "lease-seconds") {
+    config.lease_seconds = parse_seconds(value, source);
+    if (config.lease_seconds < 0.3 || config.lease_seconds > 3600.0) {
+      throw std::invalid_argument(std::string(source) + ": expected seconds in [0.3, 3600], got \"" +
+                                  std::string(value) + "\"");
+    }
+  } else if (name == "replica-id" || name == "db-password") {
+    (name == "replica-id" ? config.replica_id : config.db_password) = std::string(value);
   } else {
     throw std::invalid_argument("unknown setting \"" + std::string(name) + "\"");
   }
@@ -199,7 +212,7 @@ std::string setting_value(const ServerConfig& config, std::string_view name) {
   if (name == "max-running-jobs") return std::to_string(config.max_running_jobs);
   if (name == "queue-limit") return std::to_string(config.queue_limit);
   if (name == "data-dir") return config.data_dir;
-  if (name == "db") return config.db;
+  if (name == "db") return redact_postgres_uri(config.db);  // a password in the URI: never shown
   if (name == "checkpoint-every") return std::to_string(config.checkpoint_every);
   if (name == "checkpoint-seconds") return nlohmann::json(config.checkpoint_seconds).dump();
   if (name == "retention") return format_duration(config.retention);
@@ -212,6 +225,9 @@ std::string setting_value(const ServerConfig& config, std::string_view name) {
   if (name == "tls-cert") return config.tls_cert;
   if (name == "tls-key") return config.tls_key;
   if (name == "worker-nice") return std::to_string(config.worker_nice);
+  if (name == "lease-seconds") return nlohmann::json(config.lease_seconds).dump();
+  if (name == "replica-id") return config.replica_id;
+  if (name == "db-password") return config.db_password.empty() ? "" : "(hidden)";  // never shown
   throw std::invalid_argument("unknown setting \"" + std::string(name) + "\"");
 }
 

@@ -104,6 +104,15 @@ std::string render_job_metrics(const ManagerStats& stats) {
   header(out, "ehatune_jobs_waiting_for_store", "gauge",
          "Running jobs parked by a refused write until the store takes writes again.");
   out << "ehatune_jobs_waiting_for_store " << stats.waiting_for_store << '\n';
+  if (!stats.replica_id.empty()) {
+    // Replicas sharing a PostgreSQL store (job_leases.hpp).
+    header(out, "ehatune_replica_info", "gauge", "This replica's id (the owner of its leases).");
+    out << "ehatune_replica_info{replica=\"" << label(stats.replica_id) << "\"} 1\n";
+    header(out, "ehatune_leases_held", "gauge", "Jobs whose lease this replica holds.");
+    out << "ehatune_leases_held " << stats.leases_held << '\n';
+    header(out, "ehatune_lease_renewals_total", "counter", "Leases this replica renewed.");
+    out << "ehatune_lease_renewals_total " << stats.lease_renewals << '\n';
+  }
   return out.str();
 }
 

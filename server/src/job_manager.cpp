@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/server/job_leases.hpp"
 #include "ehatune/wire/result_json.hpp"
 
 namespace ehatune::server {
@@ -67,6 +68,13 @@ struct JobManager::Impl {
   RecoveryReport recovery;
   std::vector<std::thread> runners;
 
+  // Replicas sharing the store (job_leases.hpp); null for a store of one service. The queue is
+  // then the store's: runners claim jobs from it, and `queue` holds only parked jobs taken up.
+  SharedJobStore* shared = nullptr;
+  std::unique_ptr<LeaseKeeper> leases;
+  std::set<std::string> lost;    ///< running jobs whose lease is gone: stopped, nothing written
+  std::uint64_t claim_hint = 0;  ///< grows when a job may be there to claim
+
   /// What readers ask of the queue (stats, accepting, waiting_for_store), published under
   /// `mutex` after each change and read under its own short lock.
   struct View {
@@ -119,10 +127,7 @@ struct JobManager::Impl {
       CancelToken token;
       {
         std::unique_lock lock(mutex);
-        work_ready.wait(lock, [&] { return !accepting || !queue.empty(); });
-        if (queue.empty()) return;  // shutting down
-        job = std::move(queue.front());
-        queue.pop_front();
+        if (!next_job(lock, job)) return;  // shutting down
         running.emplace(job.id, token);
         publish();
       }
@@ -138,7 +143,9 @@ struct JobManager::Impl {
         // writes again.
         bool park_it = store_failed;
         try {
-          if (!store_failed && suspend) {
+          if (lost.erase(job.id) > 0) {
+            // Its lease is gone (job_leases.hpp): another replica has it; nothing is written.
+          } else if (!store_failed && suspend) {
             store->suspend(job.id, swarm);  // stays running; the next start resumes it
           } else if (!store_failed) {
             store->finish(job.id, outcome);
@@ -150,6 +157,7 @@ struct JobManager::Impl {
           // runner carries on with the next job.
         }
         if (park_it) park(job);
+        if (shared && !park_it) shared->release(job.id);  // a no-op once finished
         running.erase(job.id);
         if (!park_it) user_cancelled.erase(job.id);
         publish();
@@ -195,7 +203,15 @@ struct JobManager::Impl {
     std::size_t placed = 0;
     while (!parked.empty()) {
       QueuedJob& job = parked.front();
-      ResumePoint point = store->rewind(job.id);
+      ResumePoint point;
+      try {
+        point = store->rewind(job.id);
+      } catch (const LeaseLost&) {
+        // Another replica took it over while it was parked.
+        shared->release(job.id);
+        parked.pop_front();
+        continue;
+      }
       job.resume = std::move(point.swarm);
       job.history = std::move(point.history);
       job.elapsed_before = point.elapsed_seconds;
@@ -205,6 +221,115 @@ struct JobManager::Impl {
       publish();
     }
     bump();
+  }
+
+  /// Takes the next job into `job`: from the queue, or with a shared store, claimed from it
+  /// (asked without `mutex`: at once, then whenever a job may be there or every claim_poll, which
+  /// finds the jobs of a replica whose leases ran out). False when shutting down. Under `lock`.
+  bool next_job(std::unique_lock<std::mutex>& lock, QueuedJob& job) {
+    if (!shared) {
+      work_ready.wait(lock, [&] { return !accepting || !queue.empty(); });
+      if (queue.empty()) return false;
+      job = std::move(queue.front());
+      queue.pop_front();
+      return true;
+    }
+    const auto poll = std::clamp(shared->lease_duration() / 4, std::chrono::milliseconds(100),
+                                 std::chrono::milliseconds(1000));
+    for (;;) {
+      if (!accepting) return false;
+      if (!queue.empty()) {
+        job = std::move(queue.front());
+        queue.pop_front();
+        return true;
+      }
+      const std::uint64_t seen = claim_hint;
+      lock.unlock();
+      std::optional<QueuedJob> claimed;
+      try {
+        claimed = claim();
+      } catch (const std::exception&) {
+        // The store cannot be reached: tried again after the poll period.
+      }
+      lock.lock();
+      if (claimed) {
+        if (!accepting) {
+          shared->release(claimed->id);
+          return false;
+        }
+        if (claimed->cancel_on_start) user_cancelled.insert(claimed->id);
+        job = std::move(*claimed);
+        return true;
+      }
+      work_ready.wait_for(lock, poll, [&] { return !accepting || claim_hint != seen; });
+    }
+  }
+
+  /// Claims a job of the shared store, rewound to its checkpoint; nullopt when there is none.
+  std::optional<QueuedJob> claim() {
+    for (;;) {
+      std::optional<ClaimedJob> c = shared->claim();
+      if (!c) return std::nullopt;
+      try {
+        JobSpec spec = wire::parse_job_spec(c->job.spec);
+        return QueuedJob{c->job.id,
+                         std::move(spec),
+                         c->job.spec,
+                         std::move(c->resume.swarm),
+                         std::move(c->resume.history),
+                         c->job.cancel_requested,
+                         c->resume.elapsed_seconds};
+      } catch (const wire::SpecError& e) {
+        JobOutcome out;
+        out.status = JobStatus::failed;
+        out.error = JobError{"job_error", std::string("cannot run: the stored spec is no longer "
+                                                      "valid: ") +
+                                              e.what()};
+        out.finished_at = now();
+        store->finish(c->job.id, out);
+      }
+    }
+  }
+
+  /// With a shared store: hears of other replicas' changes and starts the heartbeat that keeps
+  /// this replica's leases (a job whose lease is lost, or cancelled elsewhere, stops here).
+  void start_sharing() {
+    shared->set_listener([this](StoreEvent e, const std::string& id) {
+      if (e == StoreEvent::queued || e == StoreEvent::unknown) {
+        {
+          const std::lock_guard lock(mutex);
+          ++claim_hint;
+        }
+        work_ready.notify_all();
+      } else if (e == StoreEvent::cancel) {
+        LeaseRenewal r;
+        r.cancel_requested.push_back(id);
+        stop_running(r);
+      }
+      bump();
+    });
+    leases = std::make_unique<LeaseKeeper>(
+        *shared, [this] { store->probe_write(); }, [this](const LeaseRenewal& r) {
+          stop_running(r);
+        });
+  }
+
+  /// Stops the running jobs a renewal found lost (nothing more of them is written) or
+  /// cancelled by another replica.
+  void stop_running(const LeaseRenewal& r) {
+    const std::lock_guard lock(mutex);
+    for (const std::string& id : r.lost) {
+      if (const auto it = running.find(id); it != running.end()) {
+        lost.insert(id);
+        it->second.cancel();
+      }
+    }
+    for (const std::string& id : r.cancel_requested) {
+      if (const auto it = running.find(id); it != running.end()) {
+        user_cancelled.insert(id);
+        it->second.cancel();
+      }
+    }
   }
 
   /// Runs one job to its outcome (and its final swarm); never throws.
@@ -339,12 +464,17 @@ JobManager::JobManager(ManagerOptions options, std::unique_ptr<JobStore> store)
                                 std::to_string(options.store_retry_max.count()) + " ms)");
   }
   impl_->options = std::move(options);
+  impl_->shared = dynamic_cast<SharedJobStore*>(store.get());  // owned by the tracking store
   impl_->store = std::make_unique<HealthTrackingStore>(std::move(store));
   if (impl_->options.threads > 0) {
     impl_->pool_limit = std::make_unique<tbb::global_control>(
         tbb::global_control::max_allowed_parallelism, impl_->options.threads);
   }
-  impl_->recover();
+  if (impl_->shared) {
+    impl_->start_sharing();  // other replicas run the unfinished jobs too: claimed, not recovered
+  } else {
+    impl_->recover();
+  }
   impl_->publish();
   for (std::size_t k = 0; k < impl_->options.max_running_jobs; ++k) {
     impl_->runners.emplace_back([this] { impl_->runner_loop(); });
@@ -377,15 +507,29 @@ SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempote
       throw SubmitRejected(SubmitRejected::Reason::shutting_down,
                            "the service is shutting down and accepts no new jobs");
     }
-    if (impl_->queue.size() >= impl_->options.queue_limit) {
+    if ((impl_->shared ? impl_->shared->queued_count() : impl_->queue.size()) >=
+        impl_->options.queue_limit) {
       throw SubmitRejected(SubmitRejected::Reason::queue_full,
                            "the queue is full (" + std::to_string(impl_->options.queue_limit) +
                                " jobs waiting); retry later");
     }
     NewJob job{spec.name, normalised, iteration_budget(spec), idempotency_key, fingerprint, now()};
-    out.job = impl_->store->insert(job);
+    try {
+      out.job = impl_->store->insert(job);
+    } catch (const IdempotencyKeyTaken& e) {  // another replica stored the key a moment ago
+      if (e.existing().fingerprint != fingerprint) {
+        throw SubmitRejected(SubmitRejected::Reason::idempotency_conflict,
+                             "Idempotency-Key \"" + idempotency_key + "\" was used for " +
+                                 e.existing().id + " with a different spec");
+      }
+      return SubmitResult{e.existing(), false};
+    }
     out.created = true;
-    impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised), {}, {}, false});
+    if (impl_->shared) {
+      ++impl_->claim_hint;  // the runners claim it from the store
+    } else {
+      impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised), {}, {}, false});
+    }
     impl_->publish();
   }
   impl_->work_ready.notify_one();
@@ -441,6 +585,22 @@ CancelResult JobManager::cancel(const std::string& id) {
       impl_->user_cancelled.insert(id);
       it->second.cancel();
       result = CancelResult::requested;
+    } else if (impl_->shared) {
+      // Queued in the shared store, or running on another replica.
+      switch (impl_->shared->request_cancel(id)) {
+        case RemoteCancel::not_found:
+          result = CancelResult::not_found;
+          break;
+        case RemoteCancel::cancelled:
+          result = CancelResult::cancelled;
+          break;
+        case RemoteCancel::requested:
+          result = CancelResult::requested;
+          break;
+        case RemoteCancel::already_finished:
+          result = CancelResult::already_finished;
+          break;
+      }
     } else if (impl_->store->find(id)) {
       result = CancelResult::already_finished;
     }
@@ -490,6 +650,11 @@ ManagerStats JobManager::stats() const {
   s.jobs = impl_->store->counts();
   s.evaluations_total = impl_->evaluations_total.load();
   s.plant_steps_total = impl_->plant_steps_total.load();
+  if (impl_->shared) {
+    s.replica_id = impl_->shared->replica_id();
+    s.lease_renewals = impl_->shared->lease_renewals();
+    s.leases_held = impl_->shared->leases_held();
+  }
   return s;
 }
 
@@ -559,6 +724,8 @@ void JobManager::join() {
     if (t.joinable()) t.join();
   }
   if (impl_->store_watcher.joinable()) impl_->store_watcher.join();
+  if (impl_->leases) impl_->leases->stop();  // after the runners' last (fenced) writes
+  if (impl_->shared) impl_->shared->set_listener({});
 }
 
 }  // namespace ehatune::server

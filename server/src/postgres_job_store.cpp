@@ -18,6 +18,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "ehatune/server/config.hpp"
 #include "ehatune/wire/swarm_state_json.hpp"
 #include "postgres_connection.hpp"
 
@@ -388,8 +389,11 @@ class PostgresJobStore final : public SharedJobStore {
     std::vector<pg::Param> p{param(seq)};
     const std::string where = fence(seq, p);
     // Locks the row (and checks the lease) before anything changes.
-    const pg::Result r =
-        c->exec("SELECT 1 FROM jobs WHERE sequence = $1" + where + " FOR UPDATE", p);
+    const pg::Result r = c->exec(
+        "SELECT 1 FROM jobs WHERE sequence = $1 AND status IN ('queued', "
+        "'running')" +
+            where + " FOR UPDATE",
+        p);
     if (r.rows() == 0) lost(*c, seq, id);
     ResumePoint point = rewind_locked(*c, seq);
     notify(*c, 'p', seq);
@@ -405,7 +409,7 @@ class PostgresJobStore final : public SharedJobStore {
     const std::string where = fence(seq, p);
     const pg::Result r = c->exec(
         "SELECT iteration, best_cost, best_status, best_gains, run_seconds FROM jobs "
-        "WHERE sequence = $1" +
+        "WHERE sequence = $1 AND status IN ('queued', 'running')" +
             where + " FOR UPDATE",
         p);
     if (r.rows() == 0) lost(*c, seq, id);
@@ -560,6 +564,16 @@ class PostgresJobStore final : public SharedJobStore {
   std::chrono::milliseconds lease_duration() const override { return options_.lease; }
 
   std::optional<ClaimedJob> claim() override {
+    // Never a job this replica still has (running, parked, or lost but not yet released).
+    std::string mine = "{";
+    {
+      const std::lock_guard lock(mutex_);
+      for (const auto& [seq, h] : held_) {
+        if (mine.size() > 1) mine += ',';
+        mine += std::to_string(seq);
+      }
+    }
+    mine += '}';
     auto c = pool_.acquire();
     const auto sent = SteadyClock::now();
     pg::Transaction tx(*c);
@@ -567,8 +581,10 @@ class PostgresJobStore final : public SharedJobStore {
     // submission order; rows another claim holds are skipped, not waited for.
     const pg::Result pick = c->exec(
         "SELECT sequence FROM jobs WHERE status IN ('queued', 'running') AND "
-        "(lease_expires_at IS NULL OR lease_expires_at < clock_timestamp()) "
-        "ORDER BY (status = 'running') DESC, sequence LIMIT 1 FOR UPDATE SKIP LOCKED");
+        "(lease_expires_at IS NULL OR lease_expires_at < clock_timestamp()) AND "
+        "sequence <> ALL ($1::bigint[]) "
+        "ORDER BY (status = 'running') DESC, sequence LIMIT 1 FOR UPDATE SKIP LOCKED",
+        {param(mine)});
     if (pick.rows() == 0) {
       tx.commit();
       return std::nullopt;
@@ -596,7 +612,9 @@ class PostgresJobStore final : public SharedJobStore {
     std::map<std::int64_t, std::uint64_t> snapshot;
     {
       const std::lock_guard lock(mutex_);
-      for (const auto& [seq, h] : held_) snapshot.emplace(seq, h.generation);
+      for (const auto& [seq, h] : held_) {
+        if (!h.lost) snapshot.emplace(seq, h.generation);
+      }
     }
     LeaseRenewal out;
     if (snapshot.empty()) return out;
@@ -626,11 +644,11 @@ class PostgresJobStore final : public SharedJobStore {
     const std::lock_guard lock(mutex_);
     for (const auto& [seq, gen] : snapshot) {
       const auto h = held_.find(seq);
-      if (h == held_.end() || h->second.generation != gen) continue;  // finished meanwhile
+      if (h == held_.end() || h->second.generation != gen || h->second.lost) continue;
       const auto it = renewed.find(seq);
       if (it == renewed.end()) {
         out.lost.push_back(job_id(static_cast<std::uint64_t>(seq)));
-        held_.erase(h);
+        h->second.lost = true;
         continue;
       }
       h->second.deadline = sent + options_.lease;
@@ -640,12 +658,15 @@ class PostgresJobStore final : public SharedJobStore {
     return out;
   }
 
-  std::vector<std::string> overdue_leases() const override {
+  std::vector<std::string> overdue_leases() override {
     const auto t = SteadyClock::now();
     std::vector<std::string> out;
     const std::lock_guard lock(mutex_);
-    for (const auto& [seq, h] : held_) {
-      if (h.deadline <= t) out.push_back(job_id(static_cast<std::uint64_t>(seq)));
+    for (auto& [seq, h] : held_) {
+      if (!h.lost && h.deadline <= t) {
+        h.lost = true;  // given up: the database may hand it to another replica any moment
+        out.push_back(job_id(static_cast<std::uint64_t>(seq)));
+      }
     }
     return out;
   }
@@ -716,7 +737,7 @@ class PostgresJobStore final : public SharedJobStore {
   }
 
   void set_listener(std::function<void(StoreEvent, const std::string&)> listener) override {
-    const std::lock_guard lock(listener_mutex_);
+    const std::lock_guard lock(call_mutex_);
     listener_fn_ = std::move(listener);
   }
 
@@ -727,7 +748,8 @@ class PostgresJobStore final : public SharedJobStore {
 
   std::size_t leases_held() const override {
     const std::lock_guard lock(mutex_);
-    return held_.size();
+    return static_cast<std::size_t>(
+        std::count_if(held_.begin(), held_.end(), [](const auto& h) { return !h.second.lost; }));
   }
 
  private:
@@ -738,6 +760,7 @@ class PostgresJobStore final : public SharedJobStore {
   struct Held {
     std::uint64_t generation = 0;
     SteadyClock::time_point deadline;  ///< by this replica's clock: given up after it
+    bool lost = false;                 ///< every further write is refused, until release()
   };
 
   static pg::ConnectOptions connect_options(const PostgresStoreOptions& o,
@@ -757,9 +780,8 @@ class PostgresJobStore final : public SharedJobStore {
   std::string fence(std::int64_t seq, std::vector<pg::Param>& p) const {
     const std::lock_guard lock(mutex_);
     const auto h = held_.find(seq);
-    if (h == held_.end()) {
-      return " AND (lease_expires_at IS NULL OR lease_expires_at < clock_timestamp())";
-    }
+    if (h == held_.end()) return " AND lease_generation = 0";  // only a job never claimed
+    if (h->second.lost) return " AND false";
     p.push_back(param(h->second.generation));
     return " AND lease_generation = $" + std::to_string(p.size()) +
            " AND lease_expires_at > clock_timestamp()";
@@ -772,7 +794,7 @@ class PostgresJobStore final : public SharedJobStore {
     if (r.rows() == 0) throw std::logic_error("job store: no job " + std::string(id));
     {
       const std::lock_guard lock(mutex_);
-      held_.erase(seq);
+      if (const auto h = held_.find(seq); h != held_.end()) h->second.lost = true;
       cadence_.erase(seq);
     }
     throw LeaseLost(std::string(id));
@@ -900,13 +922,11 @@ class PostgresJobStore final : public SharedJobStore {
     }
   }
 
+  /// Calls the listener under call_mutex_: once set_listener returns, no call of the one it
+  /// replaced is in flight.
   void emit(StoreEvent e, const std::string& id) {
-    std::function<void(StoreEvent, const std::string&)> f;
-    {
-      const std::lock_guard lock(listener_mutex_);
-      f = listener_fn_;
-    }
-    if (f) f(e, id);
+    const std::lock_guard lock(call_mutex_);
+    if (listener_fn_) listener_fn_(e, id);
   }
 
   bool stopping() {
@@ -992,7 +1012,8 @@ class PostgresJobStore final : public SharedJobStore {
   std::map<std::int64_t, Cadence> cadence_;
   std::uint64_t renewals_ = 0;
 
-  std::mutex listener_mutex_;  // listener_fn_, stopping_
+  std::mutex listener_mutex_;  // stopping_
+  std::mutex call_mutex_;      // listener_fn_ and its calls
   std::function<void(StoreEvent, const std::string&)> listener_fn_;
   bool stopping_ = false;
   int wake_fd_ = -1;  ///< written once to wake the listener for the end
@@ -1023,6 +1044,19 @@ void validate(const PostgresStoreOptions& options) {
 
 std::unique_ptr<SharedJobStore> open_postgres_job_store(const PostgresStoreOptions& options) {
   return std::make_unique<PostgresJobStore>(options);
+}
+
+PostgresStoreOptions postgres_store_options(const ServerConfig& config) {
+  PostgresStoreOptions o;
+  o.uri = config.db;
+  o.password = config.db_password;
+  o.replica_id = config.replica_id;
+  o.lease = std::chrono::milliseconds(static_cast<std::int64_t>(config.lease_seconds * 1000.0));
+  o.checkpoint_every = config.checkpoint_every;
+  o.checkpoint_seconds = config.checkpoint_seconds;
+  o.retention = config.retention;
+  o.connections = std::max<std::size_t>(4, config.max_running_jobs + 2);
+  return o;
 }
 
 int postgres_schema_version() {

@@ -9,6 +9,7 @@
 
 #include "ehatune/server/config_file.hpp"
 #include "ehatune/server/service.hpp"
+#include "ehatune/server/postgres_job_store.hpp"
 #include "ehatune/server/sqlite_job_store.hpp"
 
 namespace ehatune::server {
@@ -69,15 +70,20 @@ int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
   const BlockedSignals signals;  // before any thread starts
   // The job database (none given: in memory, for callers that build a ServerConfig themselves).
   if (!config.db.empty()) prepare_data_dir(config);
+  const bool postgres = is_postgres_uri(config.db);  // replicas share it (postgres_job_store.hpp)
   std::unique_ptr<JobStore> store =
-      config.db.empty() ? make_memory_job_store() : open_sqlite_job_store(store_options(config));
+      config.db.empty() ? make_memory_job_store()
+      : postgres        ? open_postgres_job_store(postgres_store_options(config))
+                        : open_sqlite_job_store(store_options(config));
   const bool durable = store->durable();
   Service service(config, ServiceOptions{&log, std::move(store), {}});
   if (!config.db.empty()) {
     const JobManager::RecoveryReport& r = service.jobs().recovery();
     std::size_t jobs = 0;
     for (std::size_t n : service.jobs().stats().jobs.by_status) jobs += n;
-    out << "ehatune serve: job database " << config.db << " (schema " << sqlite_schema_version()
+    out << "ehatune serve: job database " << redact_postgres_uri(config.db) << " (schema "
+        << (postgres ? postgres_schema_version() : sqlite_schema_version())
+        << (postgres ? ", replica " + service.jobs().stats().replica_id : "")
         << ", " << jobs << " job(s)" << (durable ? "" : ", in memory: jobs end with the process")
         << "); resumed " << r.resumed << ", restarted " << r.restarted << ", requeued "
         << r.requeued << " job(s)"

@@ -37,6 +37,10 @@ struct ServerConfig {
   std::size_t checkpoint_every = 1;   ///< checkpoint the swarm every N iterations (0: by time)
   double checkpoint_seconds = 0.0;    ///< ... or once this many seconds passed (0: off)
   std::chrono::seconds retention{0};  ///< finished jobs are deleted this long after (0: kept)
+  // Replicas on a PostgreSQL store (`db = postgresql://...`, postgres_job_store.hpp).
+  double lease_seconds = 15.0;  ///< [s] a dead replica's jobs move to another after this
+  std::string replica_id;       ///< owner name of this replica's leases; empty: hostname-pid
+  std::string db_password;      ///< empty: PGPASSWORD / PGPASSFILE; never printed
 
   // The HTTP front (README "HTTP API", Limits; http_front.hpp).
   std::size_t max_connections = 1024;   ///< open at once; one more is answered 503 and closed

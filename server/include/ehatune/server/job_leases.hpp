@@ -89,8 +89,9 @@ class SharedJobStore : public JobStore {
   virtual std::optional<ClaimedJob> claim() = 0;
   /// Renews every lease this replica holds. Throws StoreError (nothing renewed).
   virtual LeaseRenewal renew_leases() = 0;
-  /// Held jobs whose lease this replica could not renew for a whole lease period.
-  [[nodiscard]] virtual std::vector<std::string> overdue_leases() const = 0;
+  /// Held jobs whose lease this replica could not renew for a whole lease period; they are
+  /// given up (every further write of them is refused) until release().
+  virtual std::vector<std::string> overdue_leases() = 0;
   /// Gives a held lease back (so another replica may claim the job at once) and forgets it;
   /// never throws (a lease it cannot give back runs out by itself).
   virtual void release(std::string_view id) noexcept = 0;

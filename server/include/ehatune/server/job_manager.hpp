@@ -105,6 +105,10 @@ struct ManagerStats {
   bool accepting = true;
   std::size_t waiting_for_store = 0;  ///< jobs parked by a refused write
   StoreHealth store;
+  // Replicas sharing a store (job_leases.hpp); empty and zero otherwise.
+  std::string replica_id;
+  std::uint64_t lease_renewals = 0;  ///< leases this replica renewed since its start
+  std::size_t leases_held = 0;       ///< jobs this replica holds the lease of
 };
 
 class JobManager {

@@ -56,6 +56,11 @@ void validate(const PostgresStoreOptions& options);
 /// The schema version this build creates and migrates to.
 [[nodiscard]] int postgres_schema_version();
 
+struct ServerConfig;
+/// The store options of `ehatune serve`'s settings (db, db-password, replica-id, lease-seconds,
+/// checkpoint-every, checkpoint-seconds, retention).
+[[nodiscard]] PostgresStoreOptions postgres_store_options(const ServerConfig& config);
+
 /// `uri` without its password, for messages.
 [[nodiscard]] std::string redact_postgres_uri(std::string_view uri);
 
