@@ -14,3 +14,14 @@ command -v npm > /dev/null || _ehatune_apt_install npm
 (cd "$EHATUNE_BUILD/tests/browser" && npm ci --no-audit --no-fund --loglevel=error)
 cd "$EHATUNE_BUILD"
 ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"
+
+# Tests write only under their own temporary directories, builds only under build*/: inside a git
+# checkout, the working tree must be as clean after the suite as a fresh clone.
+if git -C "$EHATUNE_ROOT" rev-parse --is-inside-work-tree > /dev/null 2>&1; then
+  dirty="$(git -C "$EHATUNE_ROOT" status --porcelain)"
+  if [ -n "$dirty" ]; then
+    echo "ehatune: the working tree is not clean after the suite (a test or build wrote here):" >&2
+    echo "$dirty" >&2
+    exit 1
+  fi
+fi

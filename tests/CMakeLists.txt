@@ -61,6 +61,12 @@ ehatune_add_test(test_server_api test_server_api.cpp LIBS ehatune::server PkgCon
 ehatune_add_test(test_server_bad_requests test_server_bad_requests.cpp
                  LIBS ehatune::server PkgConfig::HTTPLIB)
 ehatune_add_test(test_openapi test_openapi.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+# openapi.json's JobSpec schema against the parser: 60+ specs through both, the schema checked by
+# python3-jsonschema (tests/jobspec_schema.py); under a second.
+ehatune_add_test(test_openapi_schema test_openapi_schema.cpp LIBS ehatune::wire)
+target_compile_definitions(test_openapi_schema PRIVATE
+  EHATUNE_OPENAPI_JSON="${PROJECT_SOURCE_DIR}/server/openapi.json"
+  EHATUNE_SCHEMA_CHECK="${CMAKE_CURRENT_SOURCE_DIR}/jobspec_schema.py")
 # The paper job through the server against the real `ehatune tune` (about 25 s on two cores).
 ehatune_add_test(test_server_paper_job test_server_paper_job.cpp
                  LIBS ehatune::server PkgConfig::HTTPLIB SINGLE_PROCESS)
