@@ -2,11 +2,12 @@
 # The main job: installs what is missing, builds (Release), starts the tuning service on its
 # embedded default (the SQLite job store, in a scratch directory) on a free loopback port, and
 # runs the paper's experiment on the reference rig THROUGH the service with the CLI:
-# Ziegler-Nichols, the PSO job followed with a live progress bar, then Tables I and II. Stops the
-# service at the end.
+# Ziegler-Nichols, the PSO job followed with a live progress bar, then Tables I and II, and the
+# dashboard URL of the PSO job. Stops the service at the end, unless --keep-serving: then the
+# service (and its dashboard) stays up until Ctrl-C.
 #
 # Options are those of `ehatune paper` (--json, --seed S, --no-warm-start, --quiet); --threads N
-# sizes the service's worker pool.
+# sizes the service's worker pool; --keep-serving keeps it running.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
 ehatune_install_missing
@@ -15,8 +16,10 @@ ehatune="$EHATUNE_BUILD/cli/ehatune"
 
 serve_args=()
 paper_args=()
+keep_serving=""
 while [ $# -gt 0 ]; do
   case "$1" in
+    --keep-serving) keep_serving=1; shift ;;
     --threads) serve_args+=(--threads "${2:?--threads needs a value}"); shift 2 ;;
     --threads=*) serve_args+=("$1"); shift ;;
     *) paper_args+=("$1"); shift ;;
@@ -63,4 +66,22 @@ echo "ehatune serve: $url (job store in $run_dir/data, removed at the end)" >&2
 
 rc=0
 "$ehatune" paper --url "$url" "${paper_args[@]}" || rc=$?
+
+# The paper's PSO job is the newest job on this fresh service; its page on the dashboard.
+job=$(curl -sf "$url/v1/jobs?limit=1" | grep -o '"id":"job-[0-9]*"' | head -n 1 | cut -d'"' -f4 || true)
+if [ -n "$job" ]; then
+  dashboard="$url/#/jobs/$job"
+  echo "Dashboard of the paper's PSO job: $dashboard" >&2
+else
+  dashboard="$url/"
+  echo "Dashboard: $dashboard" >&2
+fi
+if [ -n "$keep_serving" ]; then
+  echo "ehatune serve keeps serving on $url (--keep-serving); Ctrl-C stops it" >&2
+  trap 'stop_server; exit "$rc"' INT TERM
+  wait "$server_pid" || true
+  server_pid=""
+else
+  echo "(the service stops now; ./deploy/main.sh --keep-serving keeps it up)" >&2
+fi
 exit "$rc"
