@@ -151,18 +151,19 @@ TEST(PostgresReplicas, ThreeReplicasOneKilledEveryJobSucceedsBitIdentical) {
 TEST(PostgresReplicas, APausedReplicaDoesNotCorruptTheJobAnotherTookOver) {
   const std::string uri = shared_postgres().create_database();
   auto a = start_replica(uri, "a", 1);
-  json spec = short_spec(11, 30);
-  spec["simulation"]["duration"] = 0.5;  // about 3 s of work
+  json spec = short_spec(11, 20);
+  spec["simulation"]["duration"] = 2.0;  // a few seconds of work
   auto ca = a->client();
   const std::string id = submit(ca, spec);
   ASSERT_TRUE(eventually(
-      [&] { return sql(uri, "SELECT iteration FROM jobs WHERE sequence = 1").integer(0, 0) >= 3; },
+      [&] { return sql(uri, "SELECT iteration FROM jobs WHERE sequence = 1").integer(0, 0) >= 2; },
       30s));
   a->process().signal(SIGSTOP);  // paused mid-job, past its lease
   auto b = start_replica(uri, "b", 1);
   ASSERT_TRUE(eventually(
       [&] { return sql(uri, "SELECT lease_owner FROM jobs WHERE sequence = 1").text(0, 0) == "b"; },
-      20s));
+      20s))
+      << sql(uri, "SELECT status || ' ' || iteration || ' ' || lease_owner FROM jobs").text(0, 0);
   std::this_thread::sleep_for(300ms);
   a->process().signal(SIGCONT);  // a wakes up and would write its next iteration
   auto cb = b->client();
