@@ -12,6 +12,8 @@ ehatune_build -DEHATUNE_BUILD_TESTS=ON -DEHATUNE_WARNINGS_AS_ERRORS="$werror"
 # nodejs comes without npm; NodeSource's bundles it.
 command -v npm > /dev/null || _ehatune_apt_install npm
 (cd "$EHATUNE_BUILD/tests/browser" && npm ci --no-audit --no-fund --loglevel=error)
+# The Kubernetes manifests' offline schema check (kubernetes-models), likewise.
+(cd "$EHATUNE_BUILD/tests/k8s" && npm ci --no-audit --no-fund --loglevel=error)
 cd "$EHATUNE_BUILD"
 ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"
 

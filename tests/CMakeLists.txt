@@ -194,6 +194,16 @@ target_include_directories(test_postgres_replicas PRIVATE ${PROJECT_SOURCE_DIR}/
 target_compile_definitions(test_postgres_replicas PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_postgres_replicas ehatune)
 set_tests_properties(test_postgres_replicas PROPERTIES LABELS postgres TIMEOUT 400 COST 90)
+# deploy/k8s/ against the Kubernetes API schemas (npm kubernetes-models, from
+# tests/k8s/package-lock.json, which deploy/test.sh installs here with `npm ci`), deploy/compose.yaml
+# against it, and the ConfigMap's config file through `ehatune serve --print-config`; about 1 s.
+configure_file(k8s/package.json k8s/package.json COPYONLY)
+configure_file(k8s/package-lock.json k8s/package-lock.json COPYONLY)
+add_test(NAME test_deploy_manifests
+         COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/k8s/validate_manifests.mjs
+                 ${CMAKE_CURRENT_BINARY_DIR}/k8s/node_modules ${PROJECT_SOURCE_DIR}/deploy
+                 $<TARGET_FILE:ehatune>)
+set_tests_properties(test_deploy_manifests PROPERTIES TIMEOUT 60 LABELS deploy)
 # --- end replicas --------------------------------------------------------------------------------
 
 # The long tests start first (ctest runs the highest COST first), so that they overlap the many
