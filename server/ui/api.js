@@ -117,11 +117,11 @@ export async function followEvents(id, since, { onIteration, onEnd, onState, sig
       for (;;) {
         const { value, done } = await reader.read();
         if (done) break;
-        buffer += value;
-        let nl;
-        while ((nl = buffer.search(/\r\n|\r|\n/)) >= 0) {
-          const line = buffer.slice(0, nl);
-          buffer = buffer.slice(nl + (buffer.startsWith('\r\n', nl) ? 2 : 1));
+        // Whole lines of this chunk at once (linear in the stream's size); "\r\n" ends a line too.
+        const lines = (buffer + value).split('\n');
+        buffer = lines.pop();
+        for (const raw of lines) {
+          const line = raw.endsWith('\r') ? raw.slice(0, -1) : raw;
           if (line === '') {
             // Dispatch (the SSE rules: an event without data is dropped).
             if (event.id !== null) last = Number(event.id);

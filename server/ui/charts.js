@@ -77,6 +77,20 @@ function line(label, colour, data, extra = {}) {
   };
 }
 
+/** Calls `fn` once in the next animation frame however often it is asked (live streams can
+ * deliver hundreds of iterations a second; the chart redraws at most once a frame). */
+function coalesce(fn) {
+  let pending = false;
+  return () => {
+    if (pending) return;
+    pending = true;
+    requestAnimationFrame(() => {
+      pending = false;
+      fn();
+    });
+  };
+}
+
 /** Replaces a canvas's chart with a new one. */
 function make(canvas, config) {
   Chart.getChart(canvas)?.destroy();
@@ -95,6 +109,7 @@ export function convergenceChart(canvas) {
     },
     options: baseOptions({ xTitle: 'iteration', yTitle: 'cost', logY: true }),
   });
+  const redraw = coalesce(() => chart.update('none'));
   return {
     chart,
     /** Adds history entries (iteration order); repeats of an iteration are ignored. */
@@ -107,7 +122,7 @@ export function convergenceChart(canvas) {
         // A null mean (every particle failed) leaves a gap; log axes need positive values.
         mean.data.push({ x: e.iteration, y: e.mean_cost > 0 ? e.mean_cost : null });
       }
-      chart.update('none');
+      redraw();
     },
   };
 }
@@ -118,6 +133,16 @@ export function gainsChart(canvas, parameters) {
   const options = baseOptions({ xTitle: 'iteration', yTitle: 'value / final value' });
   const chart = make(canvas, { type: 'line', data: { datasets }, options });
   const raw = parameters.map(() => []);
+  options.plugins.tooltip.callbacks.label = (ctx) => `${ctx.dataset.label}: ${formatNumber(ctx.raw.v)}`;
+  // Each trajectory relative to its latest value, so kp ~ 1e3 and kd ~ 1 share one axis; the
+  // tooltip shows the real value.
+  const redraw = coalesce(() => {
+    parameters.forEach((p, i) => {
+      const end = raw[i].length ? raw[i][raw[i].length - 1].y : 1;
+      datasets[i].data = raw[i].map((pt) => ({ x: pt.x, y: end !== 0 ? pt.y / end : pt.y, v: pt.y }));
+    });
+    chart.update('none');
+  });
   return {
     chart,
     add(entries) {
@@ -127,15 +152,7 @@ export function gainsChart(canvas, parameters) {
           if (e.iteration > last) raw[i].push({ x: e.iteration, y: e.gbest[p] });
         });
       }
-      // Each trajectory relative to its latest value, so kp ~ 1e3 and kd ~ 1 share one axis;
-      // the tooltip shows the real value.
-      parameters.forEach((p, i) => {
-        const end = raw[i].length ? raw[i][raw[i].length - 1].y : 1;
-        datasets[i].data = raw[i].map((pt) => ({ x: pt.x, y: end !== 0 ? pt.y / end : pt.y, v: pt.y }));
-      });
-      options.plugins.tooltip.callbacks.label = (ctx) =>
-        `${ctx.dataset.label}: ${formatNumber(ctx.raw.v)}`;
-      chart.update('none');
+      redraw();
     },
   };
 }

@@ -53,7 +53,7 @@ function check(name, fn) {
 function startServer() {
   fs.writeFileSync(path.join(tmp, 'tokens'), `${TOKEN}\n`, { mode: 0o600 });
   const child = spawn(args.binary, ['serve', '--host', '127.0.0.1', '--port', '0', '--db', ':memory:',
-    '--threads', '2', '--auth-tokens', path.join(tmp, 'tokens')], { stdio: ['ignore', 'pipe', 'pipe'] });
+    '--threads', '2', '--max-running-jobs', '1', '--auth-tokens', path.join(tmp, 'tokens')], { stdio: ['ignore', 'pipe', 'pipe'] });
   let out = '';
   const log = fs.createWriteStream(path.join(tmp, 'access.log'));
   child.stderr.pipe(log);
@@ -196,10 +196,26 @@ async function main() {
       assert.equal(await page.inputValue('[data-path="/simulation/duration"]'), '0.1');
     });
 
-    // 3. Fixed, submitted, followed live to the end.
+    // 3. Fixed, submitted, followed live to the end. One job runs at a time (--max-running-jobs 1)
+    // and a long one runs first, so the form's job waits queued while the page follows its event
+    // stream. The first stream is cut after three iterations (no `end`): the page must reconnect
+    // with Last-Event-ID 3 and get the rest once.
     await fill('/tuner/particles', '6');
+    const blocker = (await apiJson(url, '/v1/jobs', {
+      method: 'POST',
+      body: JSON.stringify({ name: 'blocker', simulation: { duration: 0.05 }, tuner: { particles: 4, iterations: 10000 } }),
+    })).body;
+    const streams = [];
+    await page.route(/\/v1\/jobs\/job-\d+\/events$/, async (route) => {
+      streams.push(route.request().headers()['last-event-id']);
+      if (streams.length > 1) return route.continue();
+      const real = await route.fetch(); // the whole stream: it ends when the job has ended
+      const text = await real.text();
+      const events = text.split('\n\n').filter((e) => e.includes('event: iteration'));
+      return route.fulfill({ status: 200, headers: real.headers(), body: `${events.slice(0, 3).join('\n\n')}\n\n` });
+    });
     let id;
-    await check('submit through the form and watch it finish', async () => {
+    await check('submit through the form, follow it live (with a reconnect), watch it finish', async () => {
       const [req] = await Promise.all([
         page.waitForRequest((r) => r.method() === 'POST' && r.url().endsWith('/v1/jobs')),
         page.click('#submit-button'),
@@ -208,9 +224,14 @@ async function main() {
       assert.equal(req.headers().authorization, `Bearer ${TOKEN}`);
       await page.waitForURL(/#\/jobs\/job-\d+$/);
       id = page.url().match(/job-\d+$/)[0];
+      await page.waitForSelector('#view-job[data-status="queued"]');
+      while (streams.length === 0) await new Promise((r) => setTimeout(r, 20)); // the page follows it
+      assert.equal((await apiJson(url, `/v1/jobs/${blocker.id}`, { method: 'DELETE' })).status, 202);
       await page.waitForSelector('#view-job[data-ready="result"]');
       assert.equal(await page.getAttribute('#view-job', 'data-status'), 'succeeded');
+      assert.deepEqual(streams, ['0', '3']);
     });
+    await page.unroute(/\/v1\/jobs\/job-\d+\/events$/);
     const job = (await apiJson(url, `/v1/jobs/${id}`)).body;
     const result = (await apiJson(url, `/v1/jobs/${id}/result`)).body;
     assert.equal(job.name, 'browser test');
@@ -228,6 +249,9 @@ async function main() {
       assert.deepEqual(mean.data.map((p) => p.y), result.history.map((e) => e.mean_cost));
     });
     await check('gains trajectory: one line per tuned parameter', async () => {
+      // Redrawn at most once an animation frame: the last frame may still be due.
+      await page.waitForFunction((n) => globalThis.Chart.getChart('chart-gains').data.datasets
+        .every((d) => d.data.length === n), result.history.length);
       const c = await chartData(page, 'chart-gains');
       assert.deepEqual(c.datasets.map((d) => d.label), job.spec.tuner.tune);
       for (const d of c.datasets) assert.equal(d.data.length, result.history.length);
@@ -295,7 +319,7 @@ async function main() {
     const secondResult = (await apiJson(url, `/v1/jobs/${second.id}/result`)).body;
     await check('jobs list shows both, filtered by status', async () => {
       await page.click('a[data-nav="jobs"]');
-      await page.waitForFunction(() => document.querySelectorAll('#jobs-table tbody tr').length === 2);
+      await page.waitForFunction(() => document.querySelectorAll('#jobs-table tbody tr').length === 3);
       await page.selectOption('#jobs-status', 'failed');
       await page.waitForSelector('#jobs-empty', { state: 'visible' });
       await page.selectOption('#jobs-status', 'succeeded');
@@ -323,9 +347,23 @@ async function main() {
     });
     await page.screenshot({ path: path.join(args.artifacts, 'dashboard-compare.png'), fullPage: true });
 
-    // 7. Keyboard: the navigation is reachable with Tab.
+    // 7. Cancel from a running job's page.
+    await check('cancel a running job from its page', async () => {
+      const long = (await apiJson(url, '/v1/jobs', {
+        method: 'POST',
+        body: JSON.stringify({ name: 'to cancel', simulation: { duration: 0.05 }, tuner: { particles: 4, iterations: 10000 } }),
+      })).body;
+      await page.goto(`${url}/#/jobs/${long.id}`);
+      await page.waitForSelector('#view-job[data-status="running"]');
+      await page.click('#job-cancel');
+      await page.waitForSelector('#view-job[data-status="cancelled"]');
+      assert.equal((await apiJson(url, `/v1/jobs/${long.id}`)).body.status, 'cancelled');
+    });
+
+    // 8. Keyboard: the navigation is reachable with Tab.
     await check('keyboard reaches the navigation', async () => {
-      await page.goto(`${url}/#/jobs`); // a fresh load: the token stays in sessionStorage
+      await page.goto(`${url}/#/jobs`);
+      await page.reload(); // a fresh load: the token stays in sessionStorage
       await page.waitForSelector('#jobs-table tbody tr');
       await page.keyboard.press('Tab'); // skip link
       await page.keyboard.press('Tab'); // brand
@@ -333,7 +371,7 @@ async function main() {
       assert.equal(await page.evaluate(() => document.activeElement?.dataset?.nav), 'jobs');
     });
 
-    // 8. Nothing went wrong beyond what the test provoked: one 401 (the token prompt) and the 400.
+    // 9. Nothing went wrong beyond what the test provoked: one 401 (the token prompt) and the 400.
     await check('no console errors, page errors or failed requests', async () => {
       assert.deepEqual(pageErrors, []);
       assert.deepEqual(failedRequests, []);
