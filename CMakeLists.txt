@@ -12,6 +12,7 @@ endif()
 option(EHATUNE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
 option(EHATUNE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(EHATUNE_BUILD_BENCHMARKS "Build the Google Benchmark executables" ON)
+option(EHATUNE_BUILD_FUZZERS "Build the libFuzzer targets of fuzz/ (clang; ASan and UBSan)" OFF)
 
 # Warnings for every target of the project; errors when asked (CI).
 add_library(ehatune_warnings INTERFACE)
@@ -22,6 +23,18 @@ target_compile_options(ehatune_warnings INTERFACE
   "$<BUILD_INTERFACE:$<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor;-Wold-style-cast>>")
 if(EHATUNE_WARNINGS_AS_ERRORS)
   target_compile_options(ehatune_warnings INTERFACE $<BUILD_INTERFACE:-Werror>)
+endif()
+
+# Fuzzers: every target of the build instrumented for libFuzzer's coverage, ASan and UBSan (a
+# build directory of its own: deploy/test.sh uses build-fuzz/); the fuzz targets link libFuzzer.
+if(EHATUNE_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "EHATUNE_BUILD_FUZZERS needs clang (e.g. -DCMAKE_CXX_COMPILER=clang++-14 "
+                        "-DCMAKE_C_COMPILER=clang-14), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -39,6 +52,8 @@ if(EHATUNE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+# After enable_testing(): its corpus replays are tests.
+add_subdirectory(fuzz)
 if(EHATUNE_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/CMakeLists.txt)
   add_subdirectory(bench)
 endif()

@@ -17,6 +17,28 @@ command -v npm > /dev/null || _ehatune_apt_install npm
 cd "$EHATUNE_BUILD"
 ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"
 
+# Fuzz smoke: the libFuzzer targets built with clang (ASan, UBSan) in a build directory of their
+# own, each run for EHATUNE_FUZZ_SECONDS (30; 0 skips) from its committed corpus; new inputs and
+# crash files stay in that build directory.
+fuzz_seconds="${EHATUNE_FUZZ_SECONDS:-30}"
+if [ "$fuzz_seconds" != 0 ]; then
+  fuzz_build="${EHATUNE_FUZZ_BUILD:-$EHATUNE_ROOT/build-fuzz}"
+  fuzz_targets=(fuzz_job_spec fuzz_swarm_state fuzz_http_request)
+  launcher=()
+  command -v ccache > /dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache
+                                             -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+  cmake -S "$EHATUNE_ROOT" -B "$fuzz_build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DEHATUNE_BUILD_FUZZERS=ON \
+    -DEHATUNE_BUILD_TESTS=OFF -DEHATUNE_BUILD_BENCHMARKS=OFF "${launcher[@]}" > /dev/null
+  cmake --build "$fuzz_build" --target "${fuzz_targets[@]}" -j "$(nproc)"
+  for target in "${fuzz_targets[@]}"; do
+    mkdir -p "$fuzz_build/corpus-$target"
+    "$fuzz_build/fuzz/$target" -max_total_time="$fuzz_seconds" -rss_limit_mb=2048 -timeout=10 \
+      -print_final_stats=1 -artifact_prefix="$fuzz_build/$target-" \
+      "$fuzz_build/corpus-$target" "$EHATUNE_ROOT/fuzz/corpus/$target"
+  done
+fi
+
 # Tests write only under their own temporary directories, builds only under build*/: inside a git
 # checkout, the working tree must be as clean after the suite as a fresh clone.
 if git -C "$EHATUNE_ROOT" rev-parse --is-inside-work-tree > /dev/null 2>&1; then
