@@ -10,17 +10,18 @@ EHATUNE_PACKAGES=(
   build-essential cmake pkg-config curl ca-certificates
   libeigen3-dev libtbb-dev nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcli11-dev
-  libjs-chart.js libpq-dev
+  libjs-chart.js libpq-dev libssl-dev
 )
 # What only the tests need besides: systemd-analyze verifies deploy/ehatune.service, script(1)
 # gives the CLI tests a pseudo-terminal, python3-jsonschema checks openapi.json's JobSpec against
 # the parser, clang-14 and its runtime build the fuzzers' smoke run; chromium and nodejs run the
 # dashboard's browser test (tests/browser/; npm too, which test.sh installs when node lacks it).
 EHATUNE_TEST_PACKAGES=(systemd bsdutils python3-jsonschema clang-14 libclang-rt-14-dev
-  chromium nodejs postgresql-15 iproute2)
+  chromium nodejs postgresql-15 iproute2 openssl)
 # What the installed `ehatune` needs at run time (the Dockerfile's runtime stage): the shared
 # libraries it links, and curl for the container's health check.
-EHATUNE_RUNTIME_PACKAGES=(libtbb12 libsqlite3-0 libcpp-httplib0.11 libhwy1 libpq5 curl ca-certificates)
+EHATUNE_RUNTIME_PACKAGES=(libtbb12 libsqlite3-0 libcpp-httplib0.11 libhwy1 libpq5 libssl3 curl
+  ca-certificates)
 
 # _ehatune_apt_install PKG...: installs those of the packages that are missing.
 _ehatune_apt_install() {

@@ -132,6 +132,9 @@ set_tests_properties(test_deploy PROPERTIES RESOURCE_LOCK cmake_install)
 # Every call against the real service in-process, and against tiny fake servers (503s, a broken
 # event stream, nonsense, a port nothing listens on, a socket that never answers).
 ehatune_add_test(test_client test_client.cpp LIBS ehatune::client ehatune::server PkgConfig::HTTPLIB)
+# A job over TLS (tls-cert/tls-key, https:// and ClientOptions::ca_file) with a throw-away
+# certificate made by the `openssl` command (about 1 s).
+ehatune_add_test(test_tls test_tls.cpp LIBS ehatune::client ehatune::server PkgConfig::HTTPLIB)
 # The C interface, tested in C (test_c_api.c) against the real service that the C++ driver
 # starts; links the shared library a MATLAB or Python tool would load.
 ehatune_add_test(test_c_api test_c_api_driver.cpp test_c_api.c

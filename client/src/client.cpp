@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <condition_variable>
+#include <fstream>
 #include <mutex>
 #include <random>
 #include <regex>
@@ -254,6 +255,10 @@ void apply_timeouts(httplib::Client& http, const ClientOptions& o, Clock::durati
 
 void configure(httplib::Client& http, const ClientOptions& o) {
   http.set_keep_alive(false);
+  http.set_tcp_nodelay(true);  // no Nagle delay between a request's header and body writes
+  // https: the server's certificate is checked against ca_file, or the system's CA store.
+  http.enable_server_certificate_verification(true);
+  if (!o.ca_file.empty()) http.set_ca_cert_path(o.ca_file);
   http.set_follow_location(false);
   http.set_decompress(true);
   if (!o.bearer_token.empty()) http.set_bearer_token_auth(o.bearer_token);
@@ -423,13 +428,17 @@ Client::Client(const std::string& url, ClientOptions options) {
       R"(^(https?)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._~%-]+)(?::([0-9]{1,5}))?(/[^?#]*)?$)");
   std::smatch m;
   if (!std::regex_match(url, m, kUrl)) {
-    throw std::invalid_argument("not a service URL (expected http://HOST[:PORT]): \"" + url + "\"");
+    throw std::invalid_argument("not a service URL (expected http[s]://HOST[:PORT]): \"" + url +
+                                "\"");
   }
   if (m[3].matched && (std::stoi(m[3].str()) < 1 || std::stoi(m[3].str()) > 65535)) {
     throw std::invalid_argument("port out of range in \"" + url + "\"");
   }
   if (options.timeout <= milliseconds(0)) {
     throw std::invalid_argument("the client timeout must be positive");
+  }
+  if (!options.ca_file.empty() && !std::ifstream(options.ca_file)) {
+    throw std::invalid_argument("CA file " + options.ca_file + ": cannot be read");
   }
   auto s = std::make_shared<detail::ClientSettings>();
   s->origin = m[1].str() + "://" + m[2].str() + (m[3].matched ? ":" + m[3].str() : "");

@@ -143,11 +143,18 @@ class ConnectionStream final : public httplib::Stream {
   void begin_request(SteadyClock::time_point deadline) {
     deadline_ = deadline;
     timed_out_ = false;
+    parsed_ = false;
     got_bytes_ = buffered();
     wrote_ = false;
   }
   /// The headers are in: body reads are limited by io_timeout only.
-  void end_headers() { deadline_.reset(); }
+  void end_headers() {
+    deadline_.reset();
+    parsed_ = true;
+  }
+  /// The request line and headers parsed (else cpp-httplib answered 400 or 414, and what follows
+  /// on the connection cannot be trusted to start a request).
+  [[nodiscard]] bool parsed() const { return parsed_; }
 
   [[nodiscard]] bool header_timed_out() const { return timed_out_; }
   [[nodiscard]] bool wrote() const { return wrote_; }
@@ -189,6 +196,7 @@ class ConnectionStream final : public httplib::Stream {
   mutable bool timed_out_ = false;
   bool wrote_ = false;
   bool got_bytes_ = false;
+  bool parsed_ = false;
 };
 
 void send_all(int fd, const std::string& text) {
@@ -396,7 +404,7 @@ bool FrontServer::process_and_close_socket(socket_t sock) {
         }
         break;
       }
-      if (!ok || closed) break;
+      if (!ok || closed || !stream.parsed()) break;
     }
   }
   if (ssl) {

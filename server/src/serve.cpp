@@ -1,6 +1,8 @@
 #include "ehatune/server/serve.hpp"
 
 #include <pthread.h>
+#include <sys/resource.h>
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <ctime>
@@ -64,10 +66,26 @@ void reload_auth_tokens(Service& service, const ServerConfig& config, std::ostre
   }
 }
 
+/// Raises the soft limit of open files to what max-connections needs (up to the hard limit):
+/// Debian's default soft limit, 1024, is about max-connections alone. Says so when it cannot.
+void raise_open_files(const ServerConfig& config, std::ostream& out) {
+  // Each connection is a socket; beyond that the database, the log and the listener.
+  const rlim_t need = static_cast<rlim_t>(config.max_connections) + 128;
+  rlimit r{};
+  if (::getrlimit(RLIMIT_NOFILE, &r) != 0 || r.rlim_cur >= need) return;
+  r.rlim_cur = r.rlim_max == RLIM_INFINITY ? need : std::min(need, r.rlim_max);
+  ::setrlimit(RLIMIT_NOFILE, &r);
+  if (r.rlim_cur < need) {
+    out << "ehatune serve: warning: at most " << r.rlim_cur << " open files (ulimit -n); "
+        << "max-connections " << config.max_connections << " needs " << need << std::endl;
+  }
+}
+
 }  // namespace
 
 int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
   const BlockedSignals signals;  // before any thread starts
+  raise_open_files(config, out);
   // The job database (none given: in memory, for callers that build a ServerConfig themselves).
   if (!config.db.empty()) prepare_data_dir(config);
   const bool postgres = is_postgres_uri(config.db);  // replicas share it (postgres_job_store.hpp)
@@ -95,7 +113,8 @@ int serve(const ServerConfig& config, std::ostream& out, std::ostream& log) {
                                            " bearer token(s) from " + config.auth_tokens_file + ")")
       << std::endl;
   const int port = service.bind();
-  out << "ehatune serve: listening on http://" << config.host << ":" << port << " (threads "
+  out << "ehatune serve: listening on " << (config.tls_cert.empty() ? "http" : "https")
+      << "://" << config.host << ":" << port << " (threads "
       << (config.threads == 0 ? std::thread::hardware_concurrency() : config.threads)
       << ", max running jobs " << config.max_running_jobs << ", queue limit " << config.queue_limit
       << ")" << std::endl;
