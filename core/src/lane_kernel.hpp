@@ -50,8 +50,8 @@ struct LaneBlock {
   const EhaPlant* plants[kCapacity];  ///< for friction (padding repeats lane 0)
 };
 
-/// Advances every active lane `steps` RK4 steps (classic RK4, MODEL.md) under its held command,
-/// stopping a lane at the first step whose `x_p` fails `|x_p| < x_s`.
+/// Advances every active lane `steps` RK4 steps (classic RK4, docs/model.md) under its held
+/// command, stopping a lane at the first step whose `x_p` fails `|x_p| < x_s`.
 void advance_lanes(LaneBlock& block);
 
 /// Doubles per vector of the target advance_lanes() dispatches to.

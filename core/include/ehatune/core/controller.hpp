@@ -1,7 +1,7 @@
 #pragma once
 /// @file controller.hpp
-/// The discrete controllers of MODEL.md: parallel PID and the sliding-mode controller with a PID
-/// sliding surface (paper eqs. 7, 10, 12, 18), with saturation and clamping anti-windup. The
+/// The discrete controllers of docs/model.md: parallel PID and the sliding-mode controller with a
+/// PID sliding surface (paper eqs. 7, 10, 12, 18), with saturation and clamping anti-windup. The
 /// controller is immutable; its integral term lives in ControllerState.
 
 #include <string_view>

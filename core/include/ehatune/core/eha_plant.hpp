@@ -1,6 +1,6 @@
 #pragma once
 /// @file eha_plant.hpp
-/// The nonlinear electro-hydraulic actuator of MODEL.md (paper eqs. 1-5).
+/// The nonlinear electro-hydraulic actuator of docs/model.md (paper eqs. 1-5).
 
 #include <Eigen/Core>
 #include <bit>
@@ -68,8 +68,8 @@ class EhaPlant final {
   /// At rest: `x_v = v_v = x_p = v_p = 0`, `P1 = P2 = Ps/2`.
   [[nodiscard]] State initial_state() const;
 
-  /// State derivative `x' = f(x, u)` for a held command `u` [V] (already saturated), MODEL.md's
-  /// equations in this operation order (the lane kernel's):
+  /// State derivative `x' = f(x, u)` for a held command `u` [V] (already saturated), the
+  /// equations of docs/model.md in this operation order (the lane kernel's):
   /// `x_v' = v_v`, `v_v' = w_n^2 (u - x_v) - (2 zeta w_n) v_v`;
   /// `dp_a, dp_b = (Ps - P1, P2 - Pr)` when `x_v >= 0`, else `(P1 - Pr, Ps - P2)`;
   /// `Q1 = ((K_v x_v) dp_a) (dp_a^2 + delta^2)^(-1/4)` (that is `K_v x_v r(dp_a)`), `Q2` with

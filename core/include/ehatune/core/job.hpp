@@ -54,8 +54,8 @@ struct TunerSpec {
   double zn_step_amplitude = 1e-3;
 };
 
-/// Everything a job needs. Value-initialised, it is the paper scenario (MODEL.md): step of 0.01 m,
-/// 0.5 s, T_c 1e-3 s, h 1e-5 s, cost RMSE, PSO 30 x 100 over the SMC's PID surface.
+/// Everything a job needs. Value-initialised, it is the paper scenario (docs/model.md): step of
+/// 0.01 m, 0.5 s, T_c 1e-3 s, h 1e-5 s, cost RMSE, PSO 30 x 100 over the SMC's PID surface.
 struct JobSpec {
   std::string name;  ///< free label for people; no effect on the run
   PlantSpec plant{};

@@ -1,6 +1,6 @@
 #pragma once
 /// @file metrics.hpp
-/// Tracking metrics of MODEL.md, accumulated sample by sample on the control samples
+/// Tracking metrics of docs/model.md, accumulated sample by sample on the control samples
 /// `k = 0 .. N-1` with `e_k` measured before `u_k` acts.
 
 #include <cstddef>

@@ -1,7 +1,8 @@
 #pragma once
 /// @file paper_experiment.hpp
-/// The paper's experiment on the reference rig (MODEL.md "The paper scenario"): Ziegler-Nichols
-/// tuning, then PSO tuning of the SMC's PID sliding surface, and Table II's three rows.
+/// The paper's experiment on the reference rig (docs/model.md "The paper scenario"):
+/// Ziegler-Nichols tuning, then PSO tuning of the SMC's PID sliding surface, and Table II's three
+/// rows.
 
 #include <cstdint>
 #include <functional>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file pso.hpp
-/// Particle swarm optimisation as MODEL.md states it (paper eqs. 19-21):
+/// Particle swarm optimisation as docs/model.md states it (paper eqs. 19-21):
 /// `v = w v + c1 r1 (pbest - x) + c2 r2 (gbest - x)`, `x = x + v`, `r1, r2 ~ U[0, 1)` per
 /// dimension, `w(k) = w_max - (w_max - w_min) k / k_max`, velocities clamped to a fraction of each
 /// dimension's range, positions clamped to the box.

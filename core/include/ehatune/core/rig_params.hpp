@@ -1,13 +1,13 @@
 #pragma once
 /// @file rig_params.hpp
-/// The reference EHA rig of MODEL.md as an immutable value, and the nominal third-order model
+/// The reference EHA rig of docs/model.md as an immutable value, and the nominal third-order model
 /// derived from it (paper eq. 12).
 
 #include <numbers>
 
 namespace ehatune {
 
-/// Every physical parameter of the nonlinear EHA plant. Defaults are MODEL.md's reference rig.
+/// Every physical parameter of the nonlinear EHA plant. Defaults are docs/model.md's reference rig.
 /// SI units throughout.
 struct RigParams {
   double Ps = 10e6;                             ///< supply pressure [Pa]
@@ -46,7 +46,7 @@ struct NominalModel {
   double c = 0.0;  ///< [m/(V s^3)]
 };
 
-/// Derived at mid-stroke, no load, valve dynamics ignored (MODEL.md):
+/// Derived at mid-stroke, no load, valve dynamics ignored (docs/model.md):
 /// `a = B/M`, `b = 4 beta A^2 / (V_t M)` with `V_t = 2 (V_line + A x_s)`,
 /// `c = K_v sqrt(Ps/2) b / A`.
 [[nodiscard]] NominalModel derive_nominal(const RigParams& rig);

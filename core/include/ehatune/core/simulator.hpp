@@ -1,7 +1,8 @@
 #pragma once
 /// @file simulator.hpp
-/// Closed-loop simulation under zero-order hold (MODEL.md "Closed loop"): the controller samples
-/// the full plant state every `T_c`, the plant is integrated with RK4 at step `h`, `T_c/h` integer.
+/// Closed-loop simulation under zero-order hold (docs/model.md "Closed loop"): the controller
+/// samples the full plant state every `T_c`, the plant is integrated with RK4 at step `h`, `T_c/h`
+/// integer.
 
 #include <cmath>
 #include <cstddef>

@@ -34,7 +34,7 @@ struct TunedDimension {
   bool log_scale = false;
 };
 
-/// MODEL.md's default box: kp in [1, 3000], ki in [0, 1e5], kd in [0.01, 20].
+/// docs/model.md's default box: kp in [1, 3000], ki in [0, 1e5], kd in [0.01, 20].
 [[nodiscard]] std::vector<TunedDimension> default_pid_dimensions();
 
 /// Maps between parameter values and optimiser coordinates.

@@ -2,7 +2,7 @@
 /// @file ziegler_nichols.hpp
 /// Closed-loop (ultimate-gain) Ziegler-Nichols on whatever plant the simulator runs: P-only
 /// control on a small step; `Ku` is the smallest gain at which the oscillation no longer decays,
-/// `Tu` its period. Rows (MODEL.md): P `0.5 Ku`; PI `0.45 Ku, ti = Tu/1.2`;
+/// `Tu` its period. Rows (docs/model.md): P `0.5 Ku`; PI `0.45 Ku, ti = Tu/1.2`;
 /// PID `0.6 Ku, ti = Tu/2, td = Tu/8`.
 
 #include <cstddef>
