@@ -25,7 +25,10 @@ class BatchEvaluator {
   [[nodiscard]] std::size_t threads() const;
 
   /// Evaluates `out.size()` candidates of `problem` stored row-major in `xs`. Returns after all
-  /// have been evaluated or, once `cancel` is raised, skipped (status cancelled).
+  /// have been evaluated or, once `cancel` is raised, skipped (status cancelled). Each task gets
+  /// one group of consecutive candidates for Problem::evaluate_batch(): at most
+  /// `problem.preferred_batch()` (the lane group width) and at most an equal share per thread
+  /// (30 candidates on 2 threads: two groups of 15), so the threads finish together.
   /// Throws std::invalid_argument when `xs.size() != out.size() * problem.dimension()`.
   void evaluate(const Problem& problem, std::span<const double> xs, std::span<Evaluation> out,
                 const CancelToken& cancel = {}) const;
