@@ -317,7 +317,8 @@ std::vector<BadRequest> table() {
       {"unknown method", "BREW", "/v1/jobs", "", 400, "bad_request", "", {}},
       // --- paths -----------------------------------------------------------------------------
       {"unknown route", "GET", "/v1/nope", "", 404, "not_found", "", {}},
-      {"root", "GET", "/", "", 404, "not_found", "", {}},
+      // `/` is the dashboard; an unknown asset below it is not found.
+      {"unknown dashboard asset", "GET", "/ui/nothing.js", "", 404, "not_found", "", {}},
       {"below a job", "GET", "/v1/jobs/job-1/extra", "", 404, "not_found", "", {}},
       {"unknown job", "GET", "/v1/jobs/job-999", "", 404, "job_not_found", "", {}},
       {"not a job id", "GET", "/v1/jobs/nonsense", "", 404, "job_not_found", "", {}},
