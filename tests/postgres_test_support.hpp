@@ -50,10 +50,10 @@ inline int run_shell(const std::string& command) {
 
 class PostgresServer {
  public:
-  /// initdb and start on `host` (a loopback or test-host address) and a free port; `wrap` runs
-  /// before each server command (e.g. "ip netns exec NS").
-  explicit PostgresServer(std::string host = "127.0.0.1", std::string wrap = "")
-      : host_(std::move(host)), wrap_(std::move(wrap)) {
+  /// initdb and start on `host` (loopback, or a comma-separated list of test-host addresses)
+  /// and a free port; `hba` lines are added to pg_hba.conf (e.g. trust for a test subnet).
+  explicit PostgresServer(std::string host = "127.0.0.1", const std::string& hba = "")
+      : host_(std::move(host)) {
     std::string pattern = ::testing::TempDir() + "ehatune_pg_XXXXXX";
     if (!::mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
     dir_ = pattern;
@@ -66,6 +66,10 @@ class PostgresServer {
         run_shell(as_ + kPostgresBin + "/initdb -D " + data() +
                   " -U ehatune -A trust -E UTF8 --no-sync >" + dir_ + "/initdb.log 2>&1");
     if (rc != 0) throw std::runtime_error("initdb failed: " + log("initdb.log"));
+    if (!hba.empty()) {
+      std::ofstream conf(data() + "/pg_hba.conf", std::ios::app);
+      conf << hba << "\n";
+    }
     start();
   }
   ~PostgresServer() {
@@ -80,7 +84,7 @@ class PostgresServer {
   void start() {
     const std::string options = "-c listen_addresses=" + host_ + " -p " + std::to_string(port_) +
                                 " -k " + dir_ + " -c fsync=off -c max_connections=200";
-    const int rc = run_shell(wrap_ + as_ + kPostgresBin + "/pg_ctl -D " + data() + " -l " + dir_ +
+    const int rc = run_shell(as_ + kPostgresBin + "/pg_ctl -D " + data() + " -l " + dir_ +
                              "/server.log -w -t 60 -o '" + options + "' start >/dev/null 2>&1");
     if (rc != 0) throw std::runtime_error("pg_ctl start failed: " + log("server.log"));
     running_ = true;
@@ -88,17 +92,23 @@ class PostgresServer {
   /// Stops it (fast: connections are closed); idempotent.
   void stop() {
     if (!running_) return;
-    (void)run_shell(wrap_ + as_ + kPostgresBin + "/pg_ctl -D " + data() +
+    (void)run_shell(as_ + kPostgresBin + "/pg_ctl -D " + data() +
                     " -m fast -w -t 60 stop >/dev/null 2>&1");
     running_ = false;
   }
 
-  /// The URI of the maintenance database `postgres`, or of `db`.
+  /// The URI of the maintenance database `postgres`, or of `db` (on the first address).
   [[nodiscard]] std::string uri(const std::string& db = "postgres") const {
-    return "postgresql://ehatune@" + host_ + ":" + std::to_string(port_) + "/" + db;
+    return uri_at(host_.substr(0, host_.find(',')), db);
+  }
+  /// The URI of `db` on one of the addresses it listens on.
+  [[nodiscard]] std::string uri_at(const std::string& address, const std::string& db) const {
+    return "postgresql://ehatune@" + address + ":" + std::to_string(port_) + "/" + db;
   }
   /// A new empty database; its URI.
-  std::string create_database() {
+  std::string create_database() { return uri(create_database_named()); }
+  /// A new empty database; its name.
+  std::string create_database_named() {
     static std::atomic<int> counter{0};
     std::string name = "t";
     name += std::to_string(::getpid());
@@ -108,7 +118,7 @@ class PostgresServer {
     o.uri = uri();
     server::detail::pg::Connection c(o);
     (void)c.exec("CREATE DATABASE " + name);
-    return uri(name);
+    return name;
   }
   [[nodiscard]] int port() const { return port_; }
   [[nodiscard]] const std::string& host() const { return host_; }
@@ -123,7 +133,6 @@ class PostgresServer {
   [[nodiscard]] std::string data() const { return dir_ + "/data"; }
 
   std::string host_;
-  std::string wrap_;
   std::string dir_;
   std::string as_;
   int port_ = 0;

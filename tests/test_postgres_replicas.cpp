@@ -7,7 +7,7 @@
 // and started again: submissions answer 503 with Retry-After meanwhile, nothing acknowledged is
 // lost and the running jobs finish. A replica cut off from the database by the network (network
 // namespaces and veth links; skipped with a message where they cannot be made) loses its job to
-// another replica and rejoins once the link is back. Wall time about 40 s.
+// another replica and rejoins once the link is back. Wall time about a minute.
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -215,6 +215,146 @@ TEST(PostgresReplicas, TheDatabaseGoesAwayAndComesBack) {
   }
   expect_all_bit_identical(c, uri, specs);
   EXPECT_EQ(sql(uri, "SELECT count(*) FROM jobs").integer(0, 0), 4);
+}
+
+/// A test host: a network namespace joined to this one by a veth pair, host side `address_a`,
+/// namespace side `address_b` (a /30 of its own). Removed with everything in it on scope exit.
+class TestHost {
+ public:
+  TestHost(const std::string& name, const std::string& address_a, const std::string& address_b)
+      : ns_(name), outer_(name + "o"), address_b_(address_b) {
+    const std::string inner = name + "i";
+    const bool ok =
+        run_shell("ip netns add " + ns_ + " 2>/dev/null") == 0 &&
+        run_shell("ip link add " + outer_ + " type veth peer name " + inner) == 0 &&
+        run_shell("ip link set " + inner + " netns " + ns_) == 0 &&
+        run_shell("ip addr add " + address_a + "/30 dev " + outer_) == 0 &&
+        run_shell("ip link set " + outer_ + " up") == 0 &&
+        run_shell("ip netns exec " + ns_ + " ip addr add " + address_b + "/30 dev " + inner) == 0 &&
+        run_shell("ip netns exec " + ns_ + " ip link set " + inner + " up") == 0 &&
+        run_shell("ip netns exec " + ns_ + " ip link set lo up") == 0;
+    made_ = ok;
+  }
+  ~TestHost() {
+    (void)run_shell("ip link del " + outer_ + " 2>/dev/null");
+    (void)run_shell("ip netns del " + ns_ + " 2>/dev/null");
+  }
+  TestHost(const TestHost&) = delete;
+  TestHost& operator=(const TestHost&) = delete;
+  [[nodiscard]] bool made() const { return made_; }
+  [[nodiscard]] const std::string& ns() const { return ns_; }
+  [[nodiscard]] const std::string& address() const { return address_b_; }
+  /// Takes the link down (the host is cut off) or up again.
+  void link(bool up) const { (void)run_shell("ip link set " + outer_ + (up ? " up" : " down")); }
+
+ private:
+  std::string ns_;
+  std::string outer_;
+  std::string address_b_;
+  bool made_ = false;
+};
+
+/// `ehatune serve` inside a test host, on `uri`, listening on its address.
+class ReplicaOnHost {
+ public:
+  ReplicaOnHost(const TestHost& host, const std::string& uri, const std::string& name) {
+    std::string args = "ip netns exec " + host.ns() + " " + EHATUNE_BINARY + " serve --host " +
+                       host.address() + " --port 0 --db " + uri;
+    for (const std::string& f : replica_flags(name, 1)) args += " " + f;
+    log_ = ::testing::TempDir() + "ehatune_netns_" + name + "_" + std::to_string(::getpid());
+    const int rc =
+        run_shell(args + " >" + log_ + ".out 2>" + log_ + ".err & echo $! >" + log_ + ".pid");
+    if (rc != 0) throw std::runtime_error("cannot start " + args);
+    std::ifstream pid_file(log_ + ".pid");
+    pid_file >> pid_;
+    for (int i = 0; i < 300 && port_ < 0; ++i) {
+      std::this_thread::sleep_for(20ms);
+      std::ifstream out(log_ + ".out");
+      std::string line;
+      while (std::getline(out, line)) {
+        if (const int p = listening_port(line); p > 0) port_ = p;
+      }
+    }
+    host_ = host.address();
+  }
+  ~ReplicaOnHost() {
+    if (pid_ > 0) ::kill(pid_, SIGKILL);
+    for (const char* ext : {".out", ".err", ".pid"}) std::remove((log_ + ext).c_str());
+  }
+  ReplicaOnHost(const ReplicaOnHost&) = delete;
+  ReplicaOnHost& operator=(const ReplicaOnHost&) = delete;
+  [[nodiscard]] httplib::Client client() const {
+    httplib::Client c(host_, port_);
+    c.set_connection_timeout(2);
+    c.set_read_timeout(10);
+    return c;
+  }
+  [[nodiscard]] int port() const { return port_; }
+  [[nodiscard]] std::string log() const { return read_bytes(log_ + ".err"); }
+
+ private:
+  std::string log_;
+  std::string host_;
+  pid_t pid_ = -1;
+  int port_ = -1;
+};
+
+TEST(PostgresReplicas, AReplicaCutOffByTheNetworkLosesItsJobAndRejoins) {
+  if (::geteuid() != 0) GTEST_SKIP() << "network namespaces need root (ip netns); not run";
+  const std::string tag = std::to_string(::getpid() % 10000);
+  const TestHost host_a("eha" + tag, "10.231.1.1", "10.231.1.2");
+  const TestHost host_b("ehb" + tag, "10.231.2.1", "10.231.2.2");
+  if (!host_a.made() || !host_b.made()) {
+    GTEST_SKIP() << "network namespaces with veth links cannot be made here (ip netns add / ip "
+                    "link add failed); the partition test did not run";
+  }
+  PostgresServer server("127.0.0.1,10.231.1.1,10.231.2.1", "host all all 10.231.0.0/16 trust");
+  const std::string db = server.create_database_named();
+  ReplicaOnHost a(host_a, server.uri_at("10.231.1.1", db), "a");
+  ReplicaOnHost b(host_b, server.uri_at("10.231.2.1", db), "b");
+  ASSERT_GT(a.port(), 0) << a.log();
+  ASSERT_GT(b.port(), 0) << b.log();
+  const std::string uri = server.uri(db);
+  json spec = short_spec(41, 20);
+  spec["simulation"]["duration"] = 2.0;
+  auto ca = a.client();
+  const std::string id = submit(ca, spec);
+  ASSERT_TRUE(eventually(
+      [&] {
+        const auto r = sql(uri, "SELECT lease_owner, iteration FROM jobs WHERE sequence = 1");
+        return r.optional_text(0, 0) == "a" && r.integer(0, 1) >= 2;
+      },
+      30s));
+  host_a.link(false);  // a is cut off from the database (and from us)
+  ASSERT_TRUE(eventually(
+      [&] { return sql(uri, "SELECT lease_owner FROM jobs WHERE sequence = 1").text(0, 0) == "b"; },
+      20s));
+  auto cb = b.client();
+  EXPECT_EQ(wait_until_finished(cb, id, 60s).at("status"), "succeeded");
+  expect_all_bit_identical(cb, uri, {{id, spec}});
+  EXPECT_EQ(sql(uri, "SELECT lease_generation FROM jobs WHERE sequence = 1").integer(0, 0), 2);
+  // The link comes back: a rejoins without a restart and runs jobs again.
+  host_a.link(true);
+  ASSERT_TRUE(eventually(
+      [&] {
+        const auto r = ca.Get("/readyz");
+        return r && r->status == 200;
+      },
+      20s))
+      << a.log();
+  std::map<std::string, json> more;
+  for (std::uint64_t seed : {42, 43}) {
+    json s2 = short_spec(seed, 10);
+    s2["simulation"]["duration"] = 1.0;
+    more[submit(ca, s2)] = s2;
+  }
+  for (const auto& [jid, s2] : more)
+    EXPECT_EQ(wait_until_finished(cb, jid, 60s).at("status"), "succeeded");
+  expect_all_bit_identical(cb, uri, more);
+  EXPECT_GE(
+      sql(uri, "SELECT count(*) FROM jobs WHERE lease_owner = 'a' AND sequence > 1").integer(0, 0),
+      1)
+      << "a took no job after it rejoined";
 }
 
 }  // namespace
