@@ -170,7 +170,7 @@ ehatune_add_test(test_dashboard_server test_dashboard_server.cpp
 target_compile_definitions(test_dashboard_server PRIVATE EHATUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            EHATUNE_CHARTJS="${EHATUNE_CHARTJS}")
 # The dashboard in headless Debian Chromium against the real `ehatune serve` (playwright-core from
-# tests/browser/package-lock.json, which deploy/test.sh installs here with `npm ci`; about 15 s).
+# tests/browser/package-lock.json, which deploy/test.sh installs here with `npm ci`; about 20 s).
 configure_file(browser/package.json browser/package.json COPYONLY)
 configure_file(browser/package-lock.json browser/package-lock.json COPYONLY)
 add_test(NAME test_dashboard_browser
