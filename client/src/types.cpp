@@ -1,5 +1,7 @@
 #include "ehatune/client/types.hpp"
 
+#include "ehatune/wire/enum_names.hpp"
+
 #include <array>
 #include <cmath>
 #include <limits>
@@ -118,28 +120,14 @@ auto guarded(F&& f) -> decltype(f()) {
 
 }  // namespace
 
+static_assert(static_cast<std::size_t>(JobState::cancelled) + 1 == wire::kJobStatusNames.size());
+
 std::string_view to_string(JobState state) {
-  switch (state) {
-    case JobState::queued:
-      return "queued";
-    case JobState::running:
-      return "running";
-    case JobState::succeeded:
-      return "succeeded";
-    case JobState::failed:
-      return "failed";
-    case JobState::cancelled:
-      return "cancelled";
-  }
-  return "unknown";
+  return wire::enum_name(wire::kJobStatusNames, state);
 }
 
 std::optional<JobState> job_state_from_string(std::string_view text) {
-  for (JobState s : {JobState::queued, JobState::running, JobState::succeeded, JobState::failed,
-                     JobState::cancelled}) {
-    if (to_string(s) == text) return s;
-  }
-  return std::nullopt;
+  return wire::enum_value<JobState>(wire::kJobStatusNames, text);
 }
 
 bool is_finished(JobState state) {

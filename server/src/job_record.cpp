@@ -2,29 +2,18 @@
 
 #include <charconv>
 
+#include "ehatune/wire/enum_names.hpp"
+
 namespace ehatune::server {
 
+static_assert(kJobStatuses.size() == wire::kJobStatusNames.size());
+
 std::string_view to_string(JobStatus status) {
-  switch (status) {
-    case JobStatus::queued:
-      return "queued";
-    case JobStatus::running:
-      return "running";
-    case JobStatus::succeeded:
-      return "succeeded";
-    case JobStatus::failed:
-      return "failed";
-    case JobStatus::cancelled:
-      return "cancelled";
-  }
-  return "unknown";
+  return wire::enum_name(wire::kJobStatusNames, status);
 }
 
 std::optional<JobStatus> job_status_from_string(std::string_view name) {
-  for (JobStatus s : kJobStatuses) {
-    if (to_string(s) == name) return s;
-  }
-  return std::nullopt;
+  return wire::enum_value<JobStatus>(wire::kJobStatusNames, name);
 }
 
 bool is_finished(JobStatus status) {

@@ -36,7 +36,7 @@ class ProtocolError : public std::runtime_error {
   std::string path_;
 };
 
-/// Where a job is in its life.
+/// Where a job is in its life (named as wire::kJobStatusNames, in its order).
 enum class JobState { queued, running, succeeded, failed, cancelled };
 [[nodiscard]] std::string_view to_string(JobState state);
 [[nodiscard]] std::optional<JobState> job_state_from_string(std::string_view text);
