@@ -29,6 +29,10 @@ config=$(find "$prefix" -name ehatuneConfig.cmake | head -n 1)
 [ -x "$prefix/bin/ehatune" ] || fail "no bin/ehatune under $prefix"
 [ -f "$prefix/include/ehatune/client/client.hpp" ] || fail "no client headers under $prefix"
 [ -f "$prefix/include/ehatune/client/ehatune_client.h" ] || fail "no C header under $prefix"
+# Shell completion where bash-completion and zsh look for it, and valid bash.
+[ -f "$prefix/share/bash-completion/completions/ehatune" ] || fail "no bash completion under $prefix"
+[ -f "$prefix/share/zsh/site-functions/_ehatune" ] || fail "no zsh completion under $prefix"
+bash -n "$prefix/share/bash-completion/completions/ehatune" || fail "the bash completion is not bash"
 # The build's warning flags stay in the build tree.
 if grep -rq -- "-Werror\|-Wold-style-cast" "$(dirname "$config")"; then
   fail "the installed package imposes the build's warning flags"
