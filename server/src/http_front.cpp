@@ -189,7 +189,8 @@ class ConnectionStream final : public httplib::Stream {
   SSL* ssl_;
   int wake_fd_;
   milliseconds io_timeout_;
-  std::array<char, 16384> buffer_{};
+  // Not zeroed: only what a read wrote is used, and pages no read touched cost no memory.
+  std::array<char, 16384> buffer_;
   std::size_t off_ = 0;
   std::size_t len_ = 0;
   std::optional<SteadyClock::time_point> deadline_;
