@@ -1,5 +1,5 @@
 // Replicas of the real `ehatune serve` on one PostgreSQL 15 database (started by the test), with
-// short leases (1 s) and short jobs. Three replicas take 60 jobs submitted round-robin and one is
+// short leases (2 s) and short jobs. Three replicas take 60 jobs submitted round-robin and one is
 // killed with SIGKILL while it runs jobs: every acknowledged job ends succeeded, bit-identical to
 // an in-process run_tuning of its spec, with a history of iterations 1..N (no gap, no duplicate),
 // and only the killed replica's jobs were taken over (each once). A replica paused past its lease
@@ -45,7 +45,7 @@ const json& reference_of(const json& spec) {
 
 std::vector<std::string> replica_flags(const std::string& name, std::size_t running = 2) {
   return {
-      "--replica-id", name, "--lease-seconds", "1",   "--max-running-jobs", std::to_string(running),
+      "--replica-id", name, "--lease-seconds", "2",   "--max-running-jobs", std::to_string(running),
       "--threads",    "1",  "--queue-limit",   "1000"};
 }
 
@@ -127,18 +127,27 @@ TEST(PostgresReplicas, ThreeReplicasOneKilledEveryJobSucceedsBitIdentical) {
   // r2 dies while it holds leases.
   ASSERT_TRUE(eventually([&] { return leases_of(uri, "r2") >= 1; }, 30s));
   replicas[2]->process().kill9();
+  // What it held when it died (nobody can have taken it yet: the leases last 2 s).
+  const std::string held =
+      sql(uri,
+          "SELECT coalesce(string_agg(sequence::text, ',' ORDER BY sequence), '') FROM jobs "
+          "WHERE lease_owner = 'r2' AND status IN ('queued', 'running')")
+          .text(0, 0);
   // The survivors take its jobs once the leases run out, and finish everything.
   ASSERT_TRUE(eventually([&] { return count_status(uri, "succeeded") == 60; }, 90s))
       << sql(uri, "SELECT string_agg(sequence || ':' || status, ' ') FROM jobs").text(0, 0);
   auto c = replicas[0]->client();
   expect_all_bit_identical(c, uri, specs);
-  // Taken over: only jobs r2 held (at most its 2 runners' worth), each once.
-  const auto taken = sql(uri,
-                         "SELECT count(*), coalesce(max(lease_generation), 0) FROM jobs "
-                         "WHERE lease_generation > 1");
-  EXPECT_GE(taken.integer(0, 0), 1);
-  EXPECT_LE(taken.integer(0, 0), 2);
-  EXPECT_EQ(taken.integer(0, 1), 2);
+  // Taken over: the jobs r2 held, each once (a second claim would have bumped the generation
+  // again; a replica that lost a lease writes nothing, so no job ends twice).
+  const std::string taken =
+      sql(uri,
+          "SELECT coalesce(string_agg(sequence::text, ',' ORDER BY sequence), '') FROM jobs "
+          "WHERE lease_generation > 1")
+          .text(0, 0);
+  EXPECT_FALSE(held.empty());
+  EXPECT_EQ(taken, held);
+  EXPECT_EQ(sql(uri, "SELECT max(lease_generation) FROM jobs").integer(0, 0), 2);
   // Every replica answers for every job, and shows its id and renewals in /metrics.
   auto c1 = replicas[1]->client();
   EXPECT_EQ(get_json(c1, "/v1/jobs/" + ids[2]).at("status"), "succeeded");
@@ -311,9 +320,7 @@ TEST(PostgresReplicas, AReplicaCutOffByTheNetworkLosesItsJobAndRejoins) {
   PostgresServer server("127.0.0.1,10.231.1.1,10.231.2.1", "host all all 10.231.0.0/16 trust");
   const std::string db = server.create_database_named();
   ReplicaOnHost a(host_a, server.uri_at("10.231.1.1", db), "a");
-  ReplicaOnHost b(host_b, server.uri_at("10.231.2.1", db), "b");
   ASSERT_GT(a.port(), 0) << a.log();
-  ASSERT_GT(b.port(), 0) << b.log();
   const std::string uri = server.uri(db);
   json spec = short_spec(41, 20);
   spec["simulation"]["duration"] = 2.0;
@@ -325,6 +332,8 @@ TEST(PostgresReplicas, AReplicaCutOffByTheNetworkLosesItsJobAndRejoins) {
         return r.optional_text(0, 0) == "a" && r.integer(0, 1) >= 2;
       },
       30s));
+  ReplicaOnHost b(host_b, server.uri_at("10.231.2.1", db), "b");  // a has the job
+  ASSERT_GT(b.port(), 0) << b.log();
   host_a.link(false);  // a is cut off from the database (and from us)
   ASSERT_TRUE(eventually(
       [&] { return sql(uri, "SELECT lease_owner FROM jobs WHERE sequence = 1").text(0, 0) == "b"; },

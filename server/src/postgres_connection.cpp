@@ -150,7 +150,13 @@ void Connection::connect() {
       conn_, [](void*, const char*) {}, nullptr);
   // Row locks are short; a lock held longer than this is a stuck peer, not a reason to hang.
   (void)exec("SET lock_timeout = '10s'");
-  (void)exec("SET idle_in_transaction_session_timeout = '60s'");
+  // A replica cut off in the middle of a transaction must not keep its row locks (which would
+  // hide the job from every claim): the server ends such a session within about two network
+  // timeouts, and probes a silent client as fast as the client probes it.
+  (void)exec("SET idle_in_transaction_session_timeout = " + std::to_string(2 * ms));
+  (void)exec("SET tcp_keepalives_idle = 1");
+  (void)exec("SET tcp_keepalives_interval = 1");
+  (void)exec("SET tcp_keepalives_count = 3");
 }
 
 void Connection::reset() {
