@@ -43,6 +43,8 @@ ehatune_add_test(test_paper_experiment test_paper_experiment.cpp LIBS ehatune::c
 # --- spec (ehatune::wire) and cli (the ehatune executable) --------------------------------------
 ehatune_add_test(test_job_spec test_job_spec.cpp LIBS ehatune::wire)
 ehatune_add_test(test_result_json test_result_json.cpp LIBS ehatune::wire)
+# Constraints (Deb's rules), saturation_fraction and the h/10 re-check: short paper-rig jobs, ~1.5 s.
+ehatune_add_test(test_constraints test_constraints.cpp LIBS ehatune::wire)
 # Runs the real binary on temporary spec files.
 ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::wire)
 target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>"

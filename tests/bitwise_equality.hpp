@@ -27,6 +27,7 @@ inline void expect_same_report(const IterationReport& a, const IterationReport& 
   EXPECT_TRUE(same_bits(a.gbest_position, b.gbest_position)) << "iteration " << a.iteration;
   EXPECT_TRUE(same_bits(a.gbest_cost, b.gbest_cost)) << "iteration " << a.iteration;
   EXPECT_EQ(a.gbest_status, b.gbest_status);
+  EXPECT_TRUE(same_bits(a.gbest_violation, b.gbest_violation)) << "iteration " << a.iteration;
   EXPECT_TRUE(same_bits(a.best_cost, b.best_cost)) << "iteration " << a.iteration;
   ASSERT_EQ(a.mean_cost.has_value(), b.mean_cost.has_value());
   if (a.mean_cost) {
@@ -53,12 +54,15 @@ inline void expect_same_state(const SwarmState& a, const SwarmState& b) {
   EXPECT_TRUE(same_bits(a.pbest_positions, b.pbest_positions));
   EXPECT_TRUE(same_bits(a.pbest_costs, b.pbest_costs));
   EXPECT_EQ(a.pbest_status, b.pbest_status);
+  EXPECT_TRUE(same_bits(a.pbest_violations, b.pbest_violations));
   EXPECT_TRUE(same_bits(a.gbest_position, b.gbest_position));
   EXPECT_TRUE(same_bits(a.gbest_cost, b.gbest_cost)) << a.gbest_cost << " vs " << b.gbest_cost;
   EXPECT_EQ(a.gbest_status, b.gbest_status);
   EXPECT_EQ(a.rng, b.rng);
   EXPECT_EQ(a.last_improvement, b.last_improvement);
   EXPECT_TRUE(same_bits(a.stall_reference_cost, b.stall_reference_cost));
+  EXPECT_TRUE(same_bits(a.gbest_violation, b.gbest_violation));
+  EXPECT_TRUE(same_bits(a.stall_reference_violation, b.stall_reference_violation));
 }
 
 }  // namespace ehatune::test

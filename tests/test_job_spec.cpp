@@ -747,7 +747,8 @@ TEST(JobSpecNormalised, HasEverySectionAndKey) {
   EXPECT_EQ(keys_of(n["tuner"]),
             (std::set<std::string>{"method", "particles", "iterations", "w_max", "w_min", "c1",
                                    "c2", "velocity_clamp", "seed", "tune", "bounds", "log_scale",
-                                   "initial", "stop", "ziegler_nichols"}));
+                                   "initial", "stop", "ziegler_nichols", "constraints",
+                                   "recheck_tolerance"}));
   EXPECT_EQ(n["tuner"]["method"], "pso");
   EXPECT_EQ(n["tuner"]["tune"], (json{"kp", "ki", "kd"}));
   EXPECT_EQ(n["tuner"]["bounds"],

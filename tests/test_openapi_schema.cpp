@@ -151,6 +151,15 @@ std::vector<Case> cases() {
       {R"({"tuner": {"ziegler_nichols": {"step_amplitude": 0}}})", invalid},
       {R"({"tuner": {"initial": [{"kq": 1}]}})", invalid},
       {R"({"tuner": {"log_scale": ["speed"]}})", invalid},
+      {R"({"tuner": {"constraints": {"overshoot": {"max": 3}, "saturation_fraction": {"min": 0,
+                     "max": 0.5}}, "recheck_tolerance": 0}})",
+       valid},
+      {R"({"objective": {"metric": "saturation_fraction"}})", valid},
+      {R"({"tuner": {"constraints": {"overshot": {"max": 3}}}})", invalid},
+      {R"({"tuner": {"constraints": {"overshoot": {}}}})", invalid},
+      {R"({"tuner": {"constraints": {"overshoot": {"below": 3}}}})", invalid},
+      {R"({"tuner": {"constraints": {"overshoot": 3}}})", invalid},
+      {R"({"tuner": {"recheck_tolerance": -1}})", invalid},
 
       // --- invalid, beyond a schema: listed in the schema's descriptions -----------------------
       {R"({"plant": {"Pr": 2e7}})", parser_only, "Pr must be below Ps"},

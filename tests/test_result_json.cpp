@@ -99,7 +99,8 @@ TEST(ResultJson, MetricsWithoutStepFieldsAreNull) {
   EXPECT_EQ(keys_of(j),
             (std::set<std::string>{"rmse", "iae", "ise", "itae", "max_abs_error", "control_effort",
                                    "chattering", "samples", "overshoot", "rise_time",
-                                   "settling_time", "steady_state_error"}));
+                                   "settling_time", "steady_state_error",
+                                   "saturation_fraction"}));
   EXPECT_EQ(j["rmse"].get<double>(), 0.25);
   EXPECT_EQ(j["iae"].get<double>(), 1.0 / 3.0);
   EXPECT_EQ(j["samples"].get<std::size_t>(), 500U);
@@ -185,8 +186,8 @@ TEST(ResultJson, IterationReportNamesGbest) {
   r.diversity = 0.125;
   const json j = ehatune::wire::to_json(r, mapping);
   EXPECT_EQ(keys_of(j), (std::set<std::string>{"iteration", "evaluations", "gbest", "gbest_cost",
-                                               "gbest_status", "best_cost", "mean_cost", "failed",
-                                               "diversity"}));
+                                               "gbest_status", "gbest_feasible", "gbest_violation",
+                                               "best_cost", "mean_cost", "failed", "diversity"}));
   EXPECT_EQ(j["iteration"], 4);
   EXPECT_EQ(j["evaluations"], 120);
   EXPECT_EQ(keys_of(j["gbest"]), (std::set<std::string>{"kp", "ki", "phi"}));
@@ -254,7 +255,8 @@ TEST(ResultJson, SimulationAndTuningOutcomes) {
   const json t = ehatune::wire::to_json(tuned, spec);
   for (const char* key :
        {"method", "stop_reason", "gains", "cost", "status", "message", "metrics", "trace",
-        "history", "evaluations", "elapsed_seconds", "iterations", "gbest_cost", "gbest_status"}) {
+        "history", "evaluations", "elapsed_seconds", "iterations", "gbest_cost", "gbest_status",
+        "feasible", "constraints", "recheck", "warnings"}) {
     EXPECT_TRUE(t.contains(key)) << key;
   }
   EXPECT_EQ(t["method"], "pso");
@@ -299,6 +301,9 @@ TEST(SwarmStateJson, AwkwardDoublesAndWordsAreExact) {
   s.pbest_positions = s.velocities;
   s.pbest_costs = {kInf, 1.5e100};
   s.pbest_status = {SimStatus::cancelled, SimStatus::diverged};
+  s.pbest_violations = {0.0, 1.0 / 7.0};
+  s.gbest_violation = 0.1;
+  s.stall_reference_violation = 0.3;
   s.gbest_position = {std::sqrt(2.0), -std::sqrt(3.0), std::acos(-1.0)};
   s.gbest_cost = 1.5e100;
   s.gbest_status = SimStatus::stroke_limit;

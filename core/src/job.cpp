@@ -144,6 +144,23 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     out.swarm = std::move(pso.state);
     // The final run is not cancellable: a cancelled job still reports its best gains' response.
     out.best = simulate_params(spec, plant, params, std::nullopt);
+    if (spec.tuner.recheck_tolerance > 0.0 && out.stop != StopReason::cancelled) {
+      // Re-check: the same gains at h/10 (T_c / (h/10) stays an integer); no trace.
+      JobSpec fine = spec;
+      fine.simulation.step = spec.simulation.step / 10.0;
+      fine.trace_points = 0;
+      const SimulationOutcome again = simulate_params(fine, plant, params, std::nullopt);
+      Recheck r;
+      r.step = fine.simulation.step;
+      r.cost = out.best.evaluation.cost;
+      r.cost_fine = again.evaluation.cost;
+      r.status_fine = again.result.status;
+      r.tolerance = spec.tuner.recheck_tolerance;
+      // recheck_rel = |c_fine - c| / c
+      const double diff = std::abs(r.cost_fine - r.cost);
+      r.rel = r.cost != 0.0 ? diff / std::abs(r.cost) : diff;
+      out.recheck = r;
+    }
   }
   out.elapsed_seconds =
       control.elapsed_before + std::chrono::duration<double>(Clock::now() - start).count();

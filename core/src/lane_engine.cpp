@@ -134,7 +134,7 @@ void simulate_group(std::span<const LaneCandidate> lanes, const Reference& refer
       const double a = plant.acceleration(x);
       const ControllerInput in{ref.r - y, ref.r1 - v, ref.r2 - a, ref.r3, v, a};
       const ControlOutput u = lanes[i].controller->step(in, cstate[i]);
-      metrics[i]->add(t, y, in.e, u.u);
+      metrics[i]->add(t, y, in.e, u.u, std::abs(u.u_unsat) >= lanes[i].controller->params().u_max);
       if (options.trace_points > 0 && k % stride == 0) {
         out[i].trace.push_back(TracePoint{t, ref.r, y, u.u, in.e});
       }

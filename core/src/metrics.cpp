@@ -24,7 +24,8 @@ MetricsAccumulator::MetricsAccumulator(double control_period, std::size_t planne
   if (step_ && step_->amplitude == step_->initial) step_.reset();  // no step to measure
 }
 
-void MetricsAccumulator::add(double t, double y, double e, double u) {
+void MetricsAccumulator::add(double t, double y, double e, double u, bool saturated) {
+  if (saturated) ++saturated_;
   const double tc = control_period_;
   const double abs_e = std::abs(e);
   sum_sq_ += e * e;
@@ -68,7 +69,10 @@ Metrics MetricsAccumulator::finish() const {
   Metrics m;
   const double tc = control_period_;
   m.samples = count_;
-  if (count_ > 0) m.rmse = std::sqrt(sum_sq_ / static_cast<double>(count_));
+  if (count_ > 0) {
+    m.rmse = std::sqrt(sum_sq_ / static_cast<double>(count_));
+    m.saturation_fraction = static_cast<double>(saturated_) / static_cast<double>(count_);
+  }
   m.iae = sum_abs_ * tc;
   m.ise = sum_sq_ * tc;
   m.itae = sum_t_abs_ * tc;

@@ -24,6 +24,7 @@ constexpr std::array kMetricNames{
     MetricName{Metric::rise_time, "rise_time", true},
     MetricName{Metric::settling_time, "settling_time", true},
     MetricName{Metric::steady_state_error, "steady_state_error", true},
+    MetricName{Metric::saturation_fraction, "saturation_fraction", false},
 };
 }  // namespace
 
@@ -78,8 +79,28 @@ double metric_value(Metric metric, const Metrics& m, double duration) {
       return m.has_step_metrics() ? m.settling_time.value_or(duration) : 0.0;
     case Metric::steady_state_error:
       return std::abs(m.steady_state_error.value_or(0.0));
+    case Metric::saturation_fraction:
+      return m.saturation_fraction;
   }
   return 0.0;
+}
+
+double violation(const Constraint& constraint, double value) {
+  // v = max(0, g - max) / s  (or max(0, min - g) / s),  s = |limit| (1 when 0)
+  const double scale = constraint.limit == 0.0 ? 1.0 : std::abs(constraint.limit);
+  const double excess = constraint.upper ? value - constraint.limit : constraint.limit - value;
+  return std::max(0.0, excess) / scale;
+}
+
+std::vector<ConstraintCheck> check_constraints(const Objective& objective, const Metrics& metrics,
+                                               double duration) {
+  std::vector<ConstraintCheck> out;
+  for (const Constraint& c : objective.constraints) {
+    const double value = metric_value(c.metric, metrics, duration);
+    out.push_back(ConstraintCheck{c, value, c.upper ? c.limit - value : value - c.limit,
+                                  violation(c, value)});
+  }
+  return out;
 }
 
 Evaluation evaluate_cost(const Objective& objective, const SimResult& result, double duration) {
@@ -93,7 +114,12 @@ Evaluation evaluate_cost(const Objective& objective, const SimResult& result, do
     cost += weight * metric_value(metric, result.metrics, duration);
   }
   if (!std::isfinite(cost) || cost >= kFailurePenalty) return penalty(SimStatus::diverged);
-  return Evaluation{cost, SimStatus::ok, result.plant_steps};
+  double total_violation = 0.0;
+  for (const Constraint& c : objective.constraints) {
+    total_violation += violation(c, metric_value(c.metric, result.metrics, duration));
+  }
+  if (!std::isfinite(total_violation)) return penalty(SimStatus::diverged);
+  return Evaluation{cost, SimStatus::ok, result.plant_steps, total_violation};
 }
 
 }  // namespace ehatune

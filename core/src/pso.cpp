@@ -40,6 +40,19 @@ void validate(const PsoSettings& s) {
           "finite and >= 0");
 }
 
+bool better(const Standing& a, const Standing& b) {
+  if (!std::isfinite(b.cost)) return a.cost < b.cost;  // unevaluated incumbent
+  const bool a_failed = a.status != SimStatus::ok;
+  const bool b_failed = b.status != SimStatus::ok;
+  if (a_failed != b_failed) return !a_failed;
+  if (a_failed) return a.cost < b.cost;
+  const bool a_feasible = a.violation == 0.0;
+  const bool b_feasible = b.violation == 0.0;
+  if (a_feasible != b_feasible) return a_feasible;
+  if (a_feasible) return a.cost < b.cost;
+  return a.violation < b.violation;
+}
+
 std::string_view to_string(StopReason reason) {
   switch (reason) {
     case StopReason::iterations:
@@ -86,6 +99,7 @@ SwarmState ParticleSwarm::initial_state() const {
   s.pbest_positions.resize(n * dim);
   s.pbest_costs.assign(n, std::numeric_limits<double>::infinity());
   s.pbest_status.assign(n, SimStatus::ok);
+  s.pbest_violations.assign(n, 0.0);
   s.gbest_position.assign(dim, 0.0);
   s.gbest_cost = std::numeric_limits<double>::infinity();
   s.rng.reserve(n);
@@ -114,6 +128,8 @@ void ParticleSwarm::check_compatible(const SwarmState& s) const {
           "swarm state position/velocity/pbest sizes", s.positions.size(), describe(n * dim));
   require(s.pbest_costs.size() == n && s.pbest_status.size() == n, "swarm state pbest cost count",
           s.pbest_costs.size(), describe(n));
+  require(s.pbest_violations.size() == n, "swarm state pbest violation count",
+          s.pbest_violations.size(), describe(n));
   require(s.gbest_position.size() == dim, "swarm state gbest size", s.gbest_position.size(),
           describe(dim));
   require(s.iteration <= settings_.iterations, "swarm state iteration", s.iteration,
@@ -170,18 +186,22 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
     } else {
       ++report.failed;
     }
-    if (e.cost < s.pbest_costs[p]) {
+    if (better(Standing{e.cost, e.violation, e.status},
+               Standing{s.pbest_costs[p], s.pbest_violations[p], s.pbest_status[p]})) {
       s.pbest_costs[p] = e.cost;
       s.pbest_status[p] = e.status;
+      s.pbest_violations[p] = e.violation;
       std::copy_n(s.positions.begin() + static_cast<std::ptrdiff_t>(p * dim), dim,
                   s.pbest_positions.begin() + static_cast<std::ptrdiff_t>(p * dim));
     }
   }
-  // gbest: the lowest personal best, lowest index on ties.
+  // gbest: the best personal best in Deb's order, lowest index on ties.
   for (std::size_t p = 0; p < n; ++p) {
-    if (s.pbest_costs[p] < s.gbest_cost) {
+    if (better(Standing{s.pbest_costs[p], s.pbest_violations[p], s.pbest_status[p]},
+               Standing{s.gbest_cost, s.gbest_violation, s.gbest_status})) {
       s.gbest_cost = s.pbest_costs[p];
       s.gbest_status = s.pbest_status[p];
+      s.gbest_violation = s.pbest_violations[p];
       std::copy_n(s.pbest_positions.begin() + static_cast<std::ptrdiff_t>(p * dim), dim,
                   s.gbest_position.begin());
     }
@@ -190,11 +210,22 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
   s.evaluations += n;
   ++s.iteration;
 
-  // Stall bookkeeping: progress is an improvement of more than stall_tolerance * |reference|.
-  if (s.iteration == 1 ||
-      s.gbest_cost <
-          s.stall_reference_cost - settings_.stall_tolerance * std::abs(s.stall_reference_cost)) {
+  // Stall bookkeeping: progress is an improvement of more than stall_tolerance * |reference|,
+  // or a lower total violation (failed runs cost >= kFailurePenalty, successful ones less).
+  const auto failed = [](double cost) {
+    return cost >= kFailurePenalty ? SimStatus::diverged : SimStatus::ok;
+  };
+  const double tolerated =
+      s.stall_reference_cost - settings_.stall_tolerance * std::abs(s.stall_reference_cost);
+  const bool progress =
+      s.gbest_violation == s.stall_reference_violation
+          ? s.gbest_cost < tolerated
+          : better(Standing{s.gbest_cost, s.gbest_violation, failed(s.gbest_cost)},
+                   Standing{s.stall_reference_cost, s.stall_reference_violation,
+                            failed(s.stall_reference_cost)});
+  if (s.iteration == 1 || progress) {
     s.stall_reference_cost = s.gbest_cost;
+    s.stall_reference_violation = s.gbest_violation;
     s.last_improvement = s.iteration;
   }
 
@@ -227,6 +258,7 @@ std::optional<IterationReport> ParticleSwarm::iterate(const Problem& problem,
   report.gbest_position = s.gbest_position;
   report.gbest_cost = s.gbest_cost;
   report.gbest_status = s.gbest_status;
+  report.gbest_violation = s.gbest_violation;
   if (ok > 0) report.mean_cost = sum / static_cast<double>(ok);
   return report;
 }

@@ -241,7 +241,43 @@ const json& array_at(const json* j, const std::string& path) {
   return *j;
 }
 
-TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits) {
+/// `tuner.constraints`: `{METRIC: {"max": X} | {"min": X} | {"min": X, "max": Y}, ...}`, in
+/// metric order (canonical whatever the key order).
+std::vector<Constraint> read_constraints(const json& j, const std::string& path) {
+  ObjectReader cr(j, path);
+  std::vector<Constraint> out;
+  for (const auto& [name, value] : j.items()) {
+    const std::string at = cr.child(name);
+    const auto metric = metric_from_string(name);
+    if (!metric) {
+      std::string known;
+      for (Metric k : all_metrics())
+        known += (known.empty() ? "" : ", ") + std::string(to_string(k));
+      fail("invalid_value", at, "unknown metric \"" + name + "\" (known: " + known + ")");
+    }
+    cr.get(name);
+    ObjectReader br(value, at);
+    const bool has_min = br.has("min");
+    const bool has_max = br.has("max");
+    const double lo = br.number("min", 0.0);
+    const double hi = br.number("max", 0.0);
+    br.finish();
+    if (!has_min && !has_max) fail("missing_key", at + "/max", "give \"max\" and/or \"min\"");
+    if (has_min && has_max && lo > hi) {
+      fail("invalid_value", at + "/min",
+           "must not exceed max = " + format_number(hi) + ", got " + format_number(lo));
+    }
+    if (has_min) out.push_back(Constraint{*metric, false, lo});
+    if (has_max) out.push_back(Constraint{*metric, true, hi});
+  }
+  cr.finish();
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Constraint& a, const Constraint& b) { return a.metric < b.metric; });
+  return out;
+}
+
+TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits,
+                     std::vector<Constraint>& constraints) {
   TunerSpec t;
   const std::string method = r.string("method", "pso");
   if (method == "pso") {
@@ -377,6 +413,9 @@ TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits) {
     p.max_seconds = ranged(sr, "max_seconds", p.max_seconds, Range::non_negative);
     sr.finish();
   }
+  if (const json* j = r.get("constraints"))
+    constraints = read_constraints(*j, r.child("constraints"));
+  t.recheck_tolerance = ranged(r, "recheck_tolerance", t.recheck_tolerance, Range::non_negative);
   if (const json* zn = r.get("ziegler_nichols")) {
     ObjectReader zr(*zn, r.child("ziegler_nichols"));
     t.zn_step_amplitude = zr.number("step_amplitude", t.zn_step_amplitude);
@@ -444,6 +483,15 @@ void check_consistency(const JobSpec& s, const JobLimits& limits) {
       if (is_step_metric(metric) && weight != 0.0) {
         fail("invalid_value", "/objective",
              "metric \"" + std::string(to_string(metric)) + "\" needs a step reference");
+      }
+    }
+  }
+  // Constraints vs reference.
+  if (!std::holds_alternative<StepReference>(s.reference)) {
+    for (const Constraint& c : s.objective.constraints) {
+      if (is_step_metric(c.metric)) {
+        fail("invalid_value", "/tuner/constraints/" + std::string(to_string(c.metric)),
+             "metric \"" + std::string(to_string(c.metric)) + "\" needs a step reference");
       }
     }
   }
@@ -517,7 +565,7 @@ JobSpec parse_job_spec(const json& document, const JobLimits& limits) {
   }
   if (const json* j = root.get("tuner")) {
     ObjectReader r(*j, "/tuner");
-    s.tuner = read_tuner(r, limits);
+    s.tuner = read_tuner(r, limits, s.objective.constraints);
   }
   root.finish();
   check_consistency(s, limits);
@@ -667,6 +715,9 @@ json to_json(const JobSpec& s) {
     bounds[name] = {d.lower, d.upper};
     if (d.log_scale) log_scale.push_back(name);
   }
+  json constraints = json::object();
+  for (const Constraint& c : s.objective.constraints)
+    constraints[std::string(to_string(c.metric))][c.upper ? "max" : "min"] = c.limit;
   json initial = json::array();
   for (const auto& values : s.tuner.initial) {
     json particle = json::object();
@@ -694,6 +745,8 @@ json to_json(const JobSpec& s) {
         {"stall_tolerance", p.stall_tolerance},
         {"max_seconds", p.max_seconds}}},
       {"ziegler_nichols", {{"step_amplitude", s.tuner.zn_step_amplitude}}},
+      {"constraints", constraints},
+      {"recheck_tolerance", s.tuner.recheck_tolerance},
   };
   return json{
       {"name", s.name},

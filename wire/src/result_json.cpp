@@ -28,6 +28,7 @@ json to_json(const Metrics& m) {
       {"control_effort", m.control_effort},
       {"chattering", m.chattering},
       {"samples", m.samples},
+      {"saturation_fraction", m.saturation_fraction},
       {"overshoot", optional_number(m.overshoot_pct)},
       {"rise_time", optional_number(m.rise_time)},
       {"settling_time", optional_number(m.settling_time)},
@@ -87,6 +88,8 @@ json to_json(const IterationReport& r, const ParameterMapping& mapping) {
       {"gbest", candidate_to_json(mapping, r.gbest_position)},
       {"gbest_cost", r.gbest_cost},
       {"gbest_status", to_string(r.gbest_status)},
+      {"gbest_feasible", r.gbest_status == SimStatus::ok && r.gbest_violation == 0.0},
+      {"gbest_violation", r.gbest_violation},
       {"best_cost", r.best_cost},
       {"mean_cost", optional_number(r.mean_cost)},
       {"failed", r.failed},
@@ -150,6 +153,37 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
     out["gbest_cost"] = o.swarm->gbest_cost;
     out["gbest_status"] = to_string(o.swarm->gbest_status);
   }
+  // Constraints on the final gains' run: feasible when it succeeded and meets every one.
+  json constraints = json::object();
+  bool feasible = o.best.result.status == SimStatus::ok;
+  for (const ConstraintCheck& c :
+       check_constraints(spec.objective, o.best.result.metrics, spec.simulation.duration)) {
+    constraints[std::string(to_string(c.constraint.metric))][c.constraint.upper ? "max" : "min"] =
+        json{{"value", c.value},
+             {"limit", c.constraint.limit},
+             {"margin", c.margin},
+             {"violation", c.violation}};
+    if (c.violation > 0.0) feasible = false;
+  }
+  out["feasible"] = feasible;
+  out["constraints"] = constraints;
+  json warnings = json::array();
+  if (!feasible && !spec.objective.constraints.empty()) {
+    warnings.push_back("no feasible gains found: these violate the constraints least");
+  }
+  if (o.recheck) {
+    const Recheck& r = *o.recheck;
+    out["recheck"] = json{{"step", r.step},           {"cost", r.cost},
+                          {"cost_fine", r.cost_fine}, {"rel", r.rel},
+                          {"tolerance", r.tolerance}, {"status_fine", to_string(r.status_fine)},
+                          {"exceeded", r.exceeded()}};
+    if (r.exceeded()) {
+      warnings.push_back("recheck: the cost at step/10 differs by " + json(r.rel).dump() +
+                         " relative (tolerance " + json(r.tolerance).dump() +
+                         "); the cost at this step is not resolved to that precision");
+    }
+  }
+  out["warnings"] = warnings;
   if (o.ziegler_nichols) out["ziegler_nichols"] = to_json(*o.ziegler_nichols);
   return out;
 }

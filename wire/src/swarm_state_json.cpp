@@ -60,12 +60,15 @@ json to_json(const SwarmState& s) {
       {"pbest_positions", s.pbest_positions},
       {"pbest_costs", pbest_costs},
       {"pbest_status", pbest_status},
+      {"pbest_violations", s.pbest_violations},
       {"gbest_position", s.gbest_position},
       {"gbest_cost", cost_to_json(s.gbest_cost)},
       {"gbest_status", to_string(s.gbest_status)},
+      {"gbest_violation", s.gbest_violation},
       {"rng", rng},
       {"last_improvement", s.last_improvement},
       {"stall_reference_cost", cost_to_json(s.stall_reference_cost)},
+      {"stall_reference_violation", s.stall_reference_violation},
   };
 }
 
@@ -92,11 +95,26 @@ SwarmState swarm_state_from_json(const json& document) {
   } else {
     fail("wrong_type", r.child("pbest_status"), "expected an array of status names");
   }
+  // Checkpoints written before constraints existed have no violations: all 0.
+  if (r.has("pbest_violations")) {
+    s.pbest_violations = numbers(r, "pbest_violations");
+    for (std::size_t i = 0; i < s.pbest_violations.size(); ++i) {
+      if (!(s.pbest_violations[i] >= 0.0)) {
+        fail("out_of_range", r.child("pbest_violations") + "/" + std::to_string(i),
+             "expected a violation >= 0");
+      }
+    }
+  } else {
+    s.pbest_violations.assign(s.pbest_costs.size(), 0.0);
+  }
   s.gbest_position = numbers(r, "gbest_position");
   const json* gc = r.get("gbest_cost");
   s.gbest_cost =
       gc ? cost_from_json(*gc, r.child("gbest_cost")) : std::numeric_limits<double>::infinity();
   s.gbest_status = status_from(r.string("gbest_status", "ok"), r.child("gbest_status"));
+  s.gbest_violation = r.number("gbest_violation", 0.0);
+  if (!(s.gbest_violation >= 0.0))
+    fail("out_of_range", r.child("gbest_violation"), "expected a violation >= 0");
   const json* rng = r.get("rng");
   if (!rng || !rng->is_array())
     fail("wrong_type", r.child("rng"), "expected an array of RNG states");
@@ -117,6 +135,10 @@ SwarmState swarm_state_from_json(const json& document) {
   s.last_improvement = r.integer("last_improvement", 0, 0, kMax);
   const json* src = r.get("stall_reference_cost");
   s.stall_reference_cost = src ? cost_from_json(*src, r.child("stall_reference_cost")) : 0.0;
+  s.stall_reference_violation = r.number("stall_reference_violation", 0.0);
+  if (!(s.stall_reference_violation >= 0.0)) {
+    fail("out_of_range", r.child("stall_reference_violation"), "expected a violation >= 0");
+  }
   r.finish();
   return s;
 }

@@ -52,6 +52,9 @@ struct TunerSpec {
   /// Step of the ZN experiment (method ziegler_nichols) [m]; its timing and saturation are the
   /// job's.
   double zn_step_amplitude = 1e-3;
+  /// Re-check of a PSO job's final gains at `h/10` (docs/model.md "Re-check"): a warning when
+  /// `|c_fine - c| / c` exceeds this. 0: no re-check. (Constraints live in the Objective.)
+  double recheck_tolerance = 1e-3;
 };
 
 /// Everything a job needs. Value-initialised, it is the paper scenario (docs/model.md): step of
@@ -114,6 +117,18 @@ struct TuningControl {
   double elapsed_before = 0.0;
 };
 
+/// The final gains simulated again with step `h/10`: `rel = |cost_fine - cost| / cost`
+/// (`|cost_fine - cost|` when cost is 0).
+struct Recheck {
+  double step = 0.0;       ///< h/10 [s]
+  double cost = 0.0;       ///< the final run's cost at h
+  double cost_fine = 0.0;  ///< the same gains' cost at h/10
+  double rel = 0.0;
+  double tolerance = 0.0;  ///< tuner.recheck_tolerance
+  SimStatus status_fine = SimStatus::ok;
+  [[nodiscard]] bool exceeded() const { return !(rel <= tolerance); }
+};
+
 struct TuningOutcome {
   TuningMethod method = TuningMethod::pso;
   StopReason stop = StopReason::iterations;
@@ -121,6 +136,8 @@ struct TuningOutcome {
   std::optional<SwarmState> swarm;       ///< final swarm (PSO)
   std::optional<ZieglerNicholsResult> ziegler_nichols;
   SimulationOutcome best;  ///< the final gains simulated again, with metrics and trace
+  /// PSO with recheck_tolerance > 0, not cancelled: the final gains at h/10.
+  std::optional<Recheck> recheck;
   std::size_t evaluations = 0;
   double elapsed_seconds = 0.0;  ///< wall time of the tuning, `elapsed_before` included
 };

@@ -18,6 +18,7 @@ struct Metrics {
   double max_abs_error = 0.0;                ///< max |e_k| [m]
   double control_effort = 0.0;               ///< sum u_k^2 T_c [V^2 s]
   double chattering = 0.0;                   ///< sum |u_k - u_(k-1)| [V] (from k = 1)
+  double saturation_fraction = 0.0;          ///< share of samples with |u_unsat| >= u_max [-]
   std::size_t samples = 0;                   ///< N, the samples taken
   std::optional<double> overshoot_pct;       ///< 100 max(0, (y_max - A)/(A - y_0)), step only
   std::optional<double> rise_time;           ///< 10 % -> 90 % of the step [s], interpolated
@@ -42,8 +43,9 @@ class MetricsAccumulator {
   MetricsAccumulator(double control_period, std::size_t planned_samples,
                      std::optional<StepShape> step);
 
-  /// Sample at `t` [s]: output `y` [m], error `e` [m], command `u` [V].
-  void add(double t, double y, double e, double u);
+  /// Sample at `t` [s]: output `y` [m], error `e` [m], command `u` [V]; `saturated` when the
+  /// unsaturated command had `|u| >= u_max`.
+  void add(double t, double y, double e, double u, bool saturated = false);
 
   [[nodiscard]] Metrics finish() const;
 
@@ -52,6 +54,7 @@ class MetricsAccumulator {
   std::size_t planned_samples_;
   std::optional<StepShape> step_;
   std::size_t count_ = 0;
+  std::size_t saturated_ = 0;
   double sum_sq_ = 0.0, sum_abs_ = 0.0, sum_t_abs_ = 0.0, max_abs_ = 0.0;
   double effort_ = 0.0, chattering_ = 0.0, u_prev_ = 0.0;
   // step tracking, in normalised output yn = (y - initial)/(amplitude - initial)

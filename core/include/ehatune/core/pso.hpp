@@ -23,6 +23,19 @@
 
 namespace ehatune {
 
+/// Where a candidate stands in Deb's order (docs/model.md "Constraints"): an unevaluated slot
+/// (cost +infinity) loses to everything; a successful run beats a failed one; failed runs rank by
+/// cost (the failure penalty); successful ones: feasible (violation 0) before infeasible, two
+/// feasible by cost, two infeasible by total violation.
+struct Standing {
+  double cost = 0.0;
+  double violation = 0.0;
+  SimStatus status = SimStatus::ok;
+};
+/// True when `candidate` is strictly better than `incumbent` (ties keep the incumbent). Without
+/// constraints (violation always 0) this is `candidate.cost < incumbent.cost`.
+[[nodiscard]] bool better(const Standing& candidate, const Standing& incumbent);
+
 /// Axis-aligned search box in the optimiser's coordinates.
 struct SearchBox {
   std::vector<double> lower;
@@ -43,7 +56,8 @@ struct PsoSettings {
   double velocity_clamp = 0.2;  ///< max |v| as a fraction of each dimension's range
   std::uint64_t seed = 1;
   /// Stall rule, off when 0: stop once gbest improved by no more than
-  /// `stall_tolerance * |gbest|` over this many consecutive iterations.
+  /// `stall_tolerance * |gbest|` over this many consecutive iterations (a lower violation, or
+  /// becoming feasible, always counts as progress).
   std::size_t stall_iterations = 0;
   double stall_tolerance = 0.0;
   /// Wall-clock budget [s], off when 0. Checked between iterations (not deterministic by nature).
@@ -62,12 +76,15 @@ struct SwarmState {
   std::vector<double> pbest_positions;
   std::vector<double> pbest_costs;  ///< +infinity before the first evaluation
   std::vector<SimStatus> pbest_status;
+  std::vector<double> pbest_violations;  ///< total constraint violation of each pbest (0: none)
   std::vector<double> gbest_position;
   double gbest_cost = 0.0;
   SimStatus gbest_status = SimStatus::ok;
+  double gbest_violation = 0.0;
   std::vector<Rng::State> rng;       ///< one stream per particle
   std::size_t last_improvement = 0;  ///< iteration at which the stall rule last saw progress
   double stall_reference_cost = 0.0;
+  double stall_reference_violation = 0.0;  ///< gbest violation when the stall rule saw progress
 
   [[nodiscard]] std::size_t particles() const { return rng.size(); }
 };
@@ -79,7 +96,8 @@ struct IterationReport {
   std::vector<double> gbest_position;
   double gbest_cost = 0.0;
   SimStatus gbest_status = SimStatus::ok;
-  double best_cost = 0.0;  ///< best of this iteration's evaluations
+  double gbest_violation = 0.0;  ///< total constraint violation of gbest (0: feasible)
+  double best_cost = 0.0;        ///< best of this iteration's evaluations
   /// Mean over this iteration's successful evaluations; nullopt when all failed.
   std::optional<double> mean_cost;
   std::size_t failed = 0;       ///< evaluations of this iteration whose simulation failed

@@ -151,7 +151,7 @@ SimResult detail::simulate_scalar(const Plant& plant, const Controller& controll
     const double a = plant.acceleration(x);
     const ControllerInput in{ref.r - y, ref.r1 - v, ref.r2 - a, ref.r3, v, a};
     const ControlOutput out = controller.step(in, cstate);
-    metrics.add(t, y, in.e, out.u);
+    metrics.add(t, y, in.e, out.u, std::abs(out.u_unsat) >= controller.params().u_max);
     if (options.trace_points > 0 && k % stride == 0) {
       result.trace.push_back(TracePoint{t, ref.r, y, out.u, in.e});
     }
