@@ -388,12 +388,13 @@ class PostgresJobStore final : public SharedJobStore {
     pg::Transaction tx(*c);
     std::vector<pg::Param> p{param(seq)};
     const std::string where = fence(seq, p);
-    // Locks the row (and checks the lease) before anything changes.
-    const pg::Result r = c->exec(
-        "SELECT 1 FROM jobs WHERE sequence = $1 AND status IN ('queued', "
-        "'running')" +
-            where + " FOR UPDATE",
-        p);
+    // Locks the row (and checks the lease) before anything changes; a claimed job that ended
+    // meanwhile is never brought back.
+    const bool claimed = where.find("lease_generation = $") != std::string::npos;
+    const pg::Result r =
+        c->exec("SELECT 1 FROM jobs WHERE sequence = $1" + where +
+                    (claimed ? " AND status IN ('queued', 'running')" : "") + " FOR UPDATE",
+                p);
     if (r.rows() == 0) lost(*c, seq, id);
     ResumePoint point = rewind_locked(*c, seq);
     notify(*c, 'p', seq);
