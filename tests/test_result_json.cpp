@@ -99,8 +99,7 @@ TEST(ResultJson, MetricsWithoutStepFieldsAreNull) {
   EXPECT_EQ(keys_of(j),
             (std::set<std::string>{"rmse", "iae", "ise", "itae", "max_abs_error", "control_effort",
                                    "chattering", "samples", "overshoot", "rise_time",
-                                   "settling_time", "steady_state_error",
-                                   "saturation_fraction"}));
+                                   "settling_time", "steady_state_error", "saturation_fraction"}));
   EXPECT_EQ(j["rmse"].get<double>(), 0.25);
   EXPECT_EQ(j["iae"].get<double>(), 1.0 / 3.0);
   EXPECT_EQ(j["samples"].get<std::size_t>(), 500U);
@@ -211,8 +210,11 @@ TEST(ResultJson, IterationReportNamesGbest) {
 }
 
 TEST(ResultJson, ZieglerNichols) {
-  const json found = ehatune::wire::to_json(ehatune::ziegler_nichols_rows(1700.0, 0.03));
+  ehatune::ZieglerNicholsResult rows = ehatune::ziegler_nichols_rows(1700.0, 0.03);
+  rows.envelope_slope = 0.0625;
+  const json found = ehatune::wire::to_json(rows);
   EXPECT_TRUE(found["found"].get<bool>());
+  EXPECT_EQ(found["envelope_slope"].get<double>(), 0.0625);
   EXPECT_EQ(found["ku"].get<double>(), 1700.0);
   EXPECT_EQ(found["tu"].get<double>(), 0.03);
   EXPECT_DOUBLE_EQ(found["kp"].get<double>(), 0.6 * 1700.0);

@@ -43,6 +43,9 @@ TEST(ZieglerNichols, TripleLagUltimateGainAndPeriod) {
   // Ku = (1 + w^2)^(3/2) = 7.98802 and Tu = 2 pi / w = 3.63002 (bisection tolerance 1e-4).
   expect_rel_near(r.ku, 7.98802, 5e-4, "Ku with the hold");
   expect_rel_near(r.tu, 3.63002, 5e-4, "Tu with the hold");
+  // At the reported Ku (1e-4 above the true one) the envelope barely grows.
+  EXPECT_GE(r.envelope_slope, 0.0);
+  EXPECT_LT(r.envelope_slope, 0.01);
   EXPECT_GT(r.simulations, 0U);
   EXPECT_EQ(r.plant_steps % 1000000U, 0U);  // whole runs of 1e6 steps (none hits a stroke)
   std::printf("measured: triple lag Ku %.6g (8), Tu %.6g (%.6g), %zu simulations\n", r.ku, r.tu,

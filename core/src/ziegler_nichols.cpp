@@ -176,6 +176,7 @@ ZieglerNicholsResult search_ultimate_gain(const ZieglerNicholsSettings& settings
         return failure("no measurable oscillation near Ku = " + describe(hi));
     }
     ZieglerNicholsResult result = ziegler_nichols_rows(hi, at_hi.osc.period);
+    result.envelope_slope = at_hi.osc.growth_rate;
     result.simulations = simulations;
     result.plant_steps = steps;
     return result;

@@ -112,6 +112,7 @@ json to_json(const ZieglerNicholsResult& zn) {
   }
   out["ku"] = zn.ku;
   out["tu"] = zn.tu;
+  out["envelope_slope"] = zn.envelope_slope;
   out["kp"] = zn.pid.standard.kp;
   out["ti"] = zn.pid.standard.ti;
   out["td"] = zn.pid.standard.td;

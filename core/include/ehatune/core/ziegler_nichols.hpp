@@ -38,6 +38,8 @@ struct ZieglerNicholsResult {
   std::string message;  ///< why not found
   double ku = 0.0;      ///< ultimate gain [V/m]
   double tu = 0.0;      ///< ultimate period [s]
+  /// d ln(envelope)/dt fitted at the reported Ku (the probe `tu` comes from) [1/s]; >= 0 there.
+  double envelope_slope = 0.0;
   ZieglerNicholsRow p, pi, pid;
   std::size_t simulations = 0;
   std::size_t plant_steps = 0;
