@@ -152,6 +152,7 @@ void print_run_rows(const client::ControllerGains& g, SimStatus status, const st
   }
   row("effort", number("%.6g", m.control_effort) + " V^2 s");
   row("chattering", number("%.6g", m.chattering) + " V");
+  row("saturated", number("%.1f", 100.0 * m.saturation_fraction) + " % of samples");
 }
 }  // namespace
 

@@ -254,6 +254,7 @@ Metrics metrics_from_json(const json& j) {
     m.max_abs_error = number(j, "max_abs_error", "");
     m.control_effort = number(j, "control_effort", "");
     m.chattering = number(j, "chattering", "");
+    m.saturation_fraction = number(j, "saturation_fraction", "");
     m.samples = count(j, "samples", "");
     m.overshoot_pct = optional_number(j, "overshoot", "");
     m.rise_time = optional_number(j, "rise_time", "");
