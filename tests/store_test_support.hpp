@@ -98,7 +98,7 @@ inline std::vector<RecordedIteration> recorded_run(const JobSpec& spec) {
   control.threads = 1;
   control.on_iteration = [&](const IterationReport& r, const SwarmState& s) {
     server::IterationUpdate u;
-    u.entry = wire::to_json(r, mapping);
+    u.entry = server::make_history_entry(r.iteration, wire::to_json(r, mapping));
     u.progress = server::JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
     u.best = server::JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
                              wire::gains_to_json(mapping.apply(base, r.gbest_position))};

@@ -113,8 +113,8 @@ TEST(JobManager, RunsAJobToSucceededWithTheResultOfTheCore) {
   const auto history = *m.history(s.job.id, 0);
   ASSERT_EQ(history.size(), 6u);
   for (std::size_t i = 0; i < history.size(); ++i) {
-    EXPECT_EQ(history[i].at("iteration"), i + 1);
-    EXPECT_EQ(history[i], got.at("history")[i]);
+    EXPECT_EQ(history[i].iteration, i + 1);
+    EXPECT_EQ(history[i].json, got.at("history")[i].dump());
   }
   EXPECT_EQ(m.history(s.job.id, 4)->size(), 2u);
   EXPECT_EQ(done.best->cost, got.at("cost").get<double>());
@@ -270,7 +270,7 @@ TEST(JobManager, AJobWhoseSimulationsAllFailEndsFailedWithAReason) {
   EXPECT_TRUE(j.has_result);
   const auto history = m.history(j.id, 0);
   ASSERT_EQ(history->size(), 3u);
-  for (const json& e : *history) EXPECT_EQ(e.at("failed"), 4);
+  for (const server::HistoryEntry& e : *history) EXPECT_EQ(json::parse(e.json).at("failed"), 4);
 }
 
 TEST(JobManager, AJobThatThrowsEndsFailedAndTheRunnerCarriesOn) {
@@ -321,7 +321,7 @@ class CheckpointingStore final : public server::ForwardingJobStore {
   void record_iteration(std::string_view id, const IterationUpdate& u,
                         const SwarmState& swarm) override {
     checkpoints.push_back(swarm);
-    entry_iterations.push_back(u.entry.at("iteration").get<std::size_t>());
+    entry_iterations.push_back(u.entry.iteration);
     ForwardingJobStore::record_iteration(id, u, swarm);
   }
 };

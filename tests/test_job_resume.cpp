@@ -84,7 +84,12 @@ TEST_P(ResumeAfterCrash, FinishesBitIdenticalToAnUninterruptedRun) {
   json got = *m.result(id);
   got.erase("elapsed_seconds");
   EXPECT_EQ(got, expected);
-  EXPECT_EQ(json(*m.history(id, 0)), expected.at("history"));
+  const auto history = *m.history(id, 0);
+  ASSERT_EQ(history.size(), expected.at("history").size());
+  for (std::size_t i = 0; i < history.size(); ++i) {
+    EXPECT_EQ(history[i].iteration, i + 1);
+    EXPECT_EQ(json::parse(history[i].json), expected.at("history")[i]);
+  }
   EXPECT_EQ(done.progress.iteration, 12u);
   EXPECT_EQ(done.progress.evaluations, 48u);
   EXPECT_EQ(done.best->cost, expected.at("cost").get<double>());

@@ -162,7 +162,7 @@ TYPED_TEST(DurableStoreContract, RecordsIterationsAndAnOutcomeExactly) {
   EXPECT_EQ(job.stop_reason, "iterations");
   EXPECT_EQ(*job.finished_at, t0 + 1234567ns);
   EXPECT_TRUE(job.has_result);
-  EXPECT_EQ(*store->result(id), *out.result);  // every double exact
+  EXPECT_EQ(json::parse(*store->result(id)), *out.result);  // every double exact
   EXPECT_TRUE(store->unfinished().empty());
 }
 
@@ -209,7 +209,7 @@ TYPED_TEST(DurableStoreContract, AReopenedStoreHoldsEverythingUnchanged) {
   const auto run = recorded_run(spec);
   const json result = reference_result(spec);
   std::vector<server::JobSummary> before;
-  std::vector<std::vector<json>> histories;
+  std::vector<std::vector<server::HistoryEntry>> histories;
   {
     auto store = this->kind.open();
     for (int i = 0; i < 3; ++i) (void)store->insert(new_job(spec, "key-" + std::to_string(i)));
@@ -245,7 +245,7 @@ TYPED_TEST(DurableStoreContract, AReopenedStoreHoldsEverythingUnchanged) {
     }
     EXPECT_EQ(*store->history(before[i].id, 0), histories[i]);
   }
-  EXPECT_EQ(*store->result("job-1"), result);
+  EXPECT_EQ(json::parse(*store->result("job-1")), result);
   EXPECT_EQ(store->insert(new_job(spec)).id, "job-4");
 }
 
@@ -272,7 +272,7 @@ TYPED_TEST(DurableStoreContract, RewindReturnsTheLastCheckpointAndDropsTheHistor
   EXPECT_EQ(store->history(id, 0)->size(), 6u);
   store->mark_running(id, std::chrono::system_clock::now());
   for (std::size_t i = 6; i < 10; ++i) store->record_iteration(id, run[i].update, run[i].swarm);
-  std::vector<json> all;
+  std::vector<server::HistoryEntry> all;
   for (const auto& r : run) all.push_back(r.update.entry);
   EXPECT_EQ(*store->history(id, 0), all);
   EXPECT_EQ(store->rewind(id).swarm->iteration, 9u);

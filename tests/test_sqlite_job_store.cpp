@@ -150,7 +150,7 @@ TYPED_TEST(JobStoreContract, RecordsIterationsAndAnOutcomeExactly) {
   EXPECT_EQ(job.stop_reason, "iterations");
   EXPECT_EQ(*job.finished_at, t0 + 1234567ns);
   EXPECT_TRUE(job.has_result);
-  EXPECT_EQ(*store->result(id), *out.result);  // every double exact
+  EXPECT_EQ(json::parse(*store->result(id)), *out.result);  // every double exact
   EXPECT_TRUE(store->unfinished().empty());
 }
 
@@ -232,7 +232,7 @@ TEST(SqliteJobStore, AReopenedFileHoldsEverythingUnchanged) {
   const JobSpec spec = small_job_spec();
   const auto run = recorded_run(spec);
   std::vector<server::JobSummary> before;
-  std::vector<std::vector<json>> histories;
+  std::vector<std::vector<server::HistoryEntry>> histories;
   json result = reference_result(spec);
   {
     auto store = server::open_sqlite_job_store(sqlite_options(path));
@@ -274,7 +274,7 @@ TEST(SqliteJobStore, AReopenedFileHoldsEverythingUnchanged) {
     EXPECT_EQ(after.idempotency_key, before[i].idempotency_key);
     EXPECT_EQ(*store->history(before[i].id, 0), histories[i]);
   }
-  EXPECT_EQ(*store->result("job-1"), result);
+  EXPECT_EQ(json::parse(*store->result("job-1")), result);
   EXPECT_EQ(store->insert(new_job(spec)).id, "job-4");
 }
 
@@ -306,7 +306,7 @@ TEST(SqliteJobStore, RewindReturnsTheLastCheckpointAndDropsTheHistoryAfterIt) {
   store->mark_running(id, std::chrono::system_clock::now());
   for (std::size_t i = 6; i < 10; ++i) store->record_iteration(id, run[i].update, run[i].swarm);
   EXPECT_EQ(*store->history(id, 0), [&] {
-    std::vector<json> all;
+    std::vector<server::HistoryEntry> all;
     for (const auto& r : run) all.push_back(r.update.entry);
     return all;
   }());

@@ -49,7 +49,7 @@ class RefusingStore final : public server::ForwardingJobStore {
   }
   void record_iteration(std::string_view id, const server::IterationUpdate& u,
                         const SwarmState& swarm) override {
-    if (refuse_at != 0 && u.entry.at("iteration").get<std::size_t>() == refuse_at) {
+    if (refuse_at != 0 && u.entry.iteration == refuse_at) {
       refuse_at = 0;
       refusing = true;
     }
@@ -192,7 +192,10 @@ TEST(StoreOutage, AJobARefusedWriteStopsWaitsParkedAndFinishesBitIdentically) {
   EXPECT_EQ(result.dump(), expected.dump());
   const auto history = m.history(id, 0);
   ASSERT_EQ(history->size(), 10u);
-  for (std::size_t i = 0; i < 10; ++i) EXPECT_EQ((*history)[i], expected.at("history")[i]);
+  for (std::size_t i = 0; i < 10; ++i) {
+    EXPECT_EQ((*history)[i].iteration, i + 1);
+    EXPECT_EQ((*history)[i].json, expected.at("history")[i].dump());
+  }
 }
 
 TEST(StoreOutage, ARefusedSubmissionLeavesNothingAndEveryJobEndsOnceTheStoreWrites) {

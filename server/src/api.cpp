@@ -104,6 +104,18 @@ std::string sse_event(const std::string& event, const json& data,
   return out;
 }
 
+/// One server-sent event whose data is JSON text already serialised (a history entry).
+void append_sse_event(std::string& out, std::string_view event, std::string_view data,
+                      std::size_t id) {
+  out += "id: ";
+  out += std::to_string(id);
+  out += "\nevent: ";
+  out += event;
+  out += "\ndata: ";
+  out += data;
+  out += "\n\n";
+}
+
 /// Checks that a synchronous request stays within the synchronous budget.
 void check_sync_budget(double plant_steps, double limit, const std::string& what) {
   if (plant_steps > limit) {
@@ -178,9 +190,8 @@ bool not_modified(const httplib::Request& req, httplib::Response& res, const std
   return false;
 }
 
-/// Sends `body` with a strong ETag of its bytes (or 304 when the client has them).
-void send_tagged_json(const httplib::Request& req, httplib::Response& res, const json& body) {
-  std::string text = body.dump(-1, ' ', false, json::error_handler_t::replace);
+/// Sends JSON `text` with a strong ETag of its bytes (or 304 when the client has them).
+void send_tagged_text(const httplib::Request& req, httplib::Response& res, std::string text) {
   if (not_modified(req, res, "\"" + fnv1a_hex(text) + "\"")) return;
   res.status = 200;
   res.set_content(std::move(text), "application/json");
@@ -236,12 +247,12 @@ bool next_events(const JobManager& jobs, const std::string& id, EventStream& str
   bool finished = false;
   if (stream.version != seen) {
     // Status before history: once finished, the history read after it is complete.
-    const std::optional<JobSummary> job = jobs.find(id);
+    const std::shared_ptr<const JobSummary> job = jobs.find_shared(id);
     const auto entries = jobs.history(id, stream.since);
     if (!job || !entries) return false;
-    for (const json& e : *entries) {
-      stream.since = e.at("iteration").get<std::size_t>();
-      chunk += sse_event("iteration", e, stream.since);
+    for (const HistoryEntry& e : *entries) {
+      stream.since = e.iteration;
+      append_sse_event(chunk, "iteration", e.json, e.iteration);
     }
     finished = is_finished(job->status);
     if (finished) chunk += sse_event("end", job_to_json(*job, false, now()));
@@ -280,11 +291,11 @@ void send_error(httplib::Response& res, const ApiError& error) {
   send_json(res, error.status(), error_body(error.code(), error.what(), error.path()));
 }
 
-JobSummary Api::existing_job(const httplib::Request& req) const {
+std::shared_ptr<const JobSummary> Api::existing_job(const httplib::Request& req) const {
   const std::string id = req.matches[1];
-  auto job = c_.jobs->find(id);
+  std::shared_ptr<const JobSummary> job = c_.jobs->find_shared(id);
   if (!job) throw ApiError(404, "job_not_found", "no job \"" + id + "\"");
-  return std::move(*job);
+  return job;
 }
 
 std::string Api::json_body(const httplib::Request& req, httplib::Response& res,
@@ -412,12 +423,66 @@ void Api::list_jobs(const httplib::Request& req, httplib::Response& res) {
   send_json(res, 200, json{{"jobs", jobs}, {"next", next}});
 }
 
+std::shared_ptr<const Api::JobDocument> Api::job_document(
+    const std::shared_ptr<const JobSummary>& job) {
+  {
+    const std::lock_guard lock(documents_mutex_);
+    const auto it = documents_.find(job->id);
+    if (it != documents_.end() && it->second->summary == job) return it->second;
+  }
+  // The clock-derived fields are left as markers and filled in per answer.
+  json body = job_to_json(*job, true, now());
+  body["progress"]["elapsed_seconds"] = "\x01";
+  body["progress"]["eta_seconds"] = "\x02";
+  const std::string text = body.dump(-1, ' ', false, json::error_handler_t::replace);
+  const std::size_t elapsed = text.find("\"\\u0001\"");
+  const std::size_t eta = text.find("\"\\u0002\"");
+  constexpr std::size_t kMarker = 8;  // "\u0001" with its quotes
+  auto doc = std::make_shared<JobDocument>();
+  doc->summary = job;
+  doc->tag = job_tag(*job, false);
+  if (elapsed < eta && eta != std::string::npos) {
+    doc->head = text.substr(0, elapsed);
+    doc->middle = text.substr(elapsed + kMarker, eta - elapsed - kMarker);
+    doc->tail = text.substr(eta + kMarker);
+  }
+  const std::lock_guard lock(documents_mutex_);
+  if (documents_.size() >= kDocumentCacheSize) documents_.clear();
+  documents_[job->id] = doc;
+  return doc;
+}
+
 void Api::get_job(const httplib::Request& req, httplib::Response& res) {
   only_params(req, {});
-  const JobSummary job = existing_job(req);
-  const bool waiting = c_.jobs->waiting_for_store(job.id);
-  if (not_modified(req, res, job_tag(job, waiting))) return;
-  json body = job_to_json(job, true, now());
+  const std::shared_ptr<const JobSummary> job = existing_job(req);
+  const bool waiting = c_.jobs->waiting_for_store(job->id);
+  if (!waiting) {
+    // The document of this version of the job, serialised once; per answer only the elapsed
+    // and remaining seconds are written (byte-identical to serialising the whole document).
+    const std::shared_ptr<const JobDocument> doc = job_document(job);
+    if (not_modified(req, res, doc->tag)) return;
+    if (!doc->middle.empty()) {
+      const json progress = progress_to_json(*job, now());
+      const auto number = [](const json& v) {
+        return v.dump(-1, ' ', false, json::error_handler_t::replace);
+      };
+      std::string body;
+      const std::string elapsed = number(progress.at("elapsed_seconds"));
+      const std::string eta = number(progress.at("eta_seconds"));
+      body.reserve(doc->head.size() + doc->middle.size() + doc->tail.size() + elapsed.size() +
+                   eta.size());
+      body += doc->head;
+      body += elapsed;
+      body += doc->middle;
+      body += eta;
+      body += doc->tail;
+      res.status = 200;
+      res.set_content(std::move(body), "application/json");
+      return;
+    }
+  }
+  if (not_modified(req, res, job_tag(*job, waiting))) return;
+  json body = job_to_json(*job, true, now());
   if (waiting) {
     // Parked by a refused write (see JobManager, Store outages): it goes on once the store writes.
     const StoreHealth store = c_.jobs->store_health();
@@ -428,7 +493,7 @@ void Api::get_job(const httplib::Request& req, httplib::Response& res) {
 
 void Api::cancel_job(const httplib::Request& req, httplib::Response& res) {
   only_params(req, {"purge"});
-  const std::string id = existing_job(req).id;
+  const std::string id = existing_job(req)->id;
   const std::string purge = req.has_param("purge") ? req.get_param_value("purge") : "false";
   if (purge != "true" && purge != "false") {
     throw ApiError(400, "invalid_parameter",
@@ -475,35 +540,41 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
   const std::size_t since = count_param(req, "since", 0, 0, 1'000'000'000);
   const wire::ExportFormat format = export_format(req, {"json", "csv"});
   // Status before history: once finished, the history read after it is complete.
-  const JobSummary job = existing_job(req);
-  const auto entries = c_.jobs->history(job.id, since);
-  json history = json::array();
-  std::size_t next = since;
-  for (const json& e : *entries) {
-    history.push_back(e);
-    next = e.at("iteration").get<std::size_t>();
-  }
+  const std::shared_ptr<const JobSummary> job = existing_job(req);
+  const auto entries = c_.jobs->history(job->id, since);
+  if (!entries) throw ApiError(404, "job_not_found", "no job \"" + job->id + "\"");  // purged
+  const std::size_t next = entries->empty() ? since : entries->back().iteration;
   if (format == wire::ExportFormat::csv) {
+    json history = json::array();
+    for (const HistoryEntry& e : *entries) history.push_back(json::parse(e.json));
     std::vector<std::string> tuned;
-    for (const json& name : job.spec.at("tuner").at("tune")) {
+    for (const json& name : job->spec.at("tuner").at("tune")) {
       tuned.push_back(name.get<std::string>());
     }
-    send_export(res, format, wire::history_csv(history, tuned), job.id + "-history.csv");
+    send_export(res, format, wire::history_csv(history, tuned), job->id + "-history.csv");
     return;
   }
-  send_tagged_json(req, res,
-                   json{{"id", job.id},
-                        {"status", to_string(job.status)},
-                        {"since", since},
-                        {"next_since", next},
-                        {"iterations", job.progress.iterations},
-                        {"history", history}});
+  // The entries' texts spliced in as they were recorded: {"history":[...], then the other keys
+  // in the order a JSON object of them serialises ("history" sorts first), so the bytes are
+  // those of serialising the whole document.
+  const std::string rest = json{{"id", job->id},
+                                {"status", to_string(job->status)},
+                                {"since", since},
+                                {"next_since", next},
+                                {"iterations", job->progress.iterations}}
+                               .dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string body = "{\"history\":";
+  body += history_array(*entries);
+  body += ',';
+  body.append(rest, 1, std::string::npos);
+  send_tagged_text(req, res, std::move(body));
 }
 
 void Api::job_result(const httplib::Request& req, httplib::Response& res) {
   only_params(req, {"format"});
   const wire::ExportFormat format = export_format(req, {"json", "csv", "c", "st"});
-  const JobSummary job = existing_job(req);
+  const std::shared_ptr<const JobSummary> job_ptr = existing_job(req);
+  const JobSummary& job = *job_ptr;
   if (!is_finished(job.status)) {
     throw ApiError(409, "job_not_finished",
                    job.id + " is " + std::string(to_string(job.status)) +
@@ -519,18 +590,23 @@ void Api::job_result(const httplib::Request& req, httplib::Response& res) {
               "-" + (req.has_param("format") ? req.get_param_value("format") : "json") + "\"")) {
     return;
   }
-  auto result = c_.jobs->result(job.id);
-  if (!result) {
+  const std::optional<std::string> text = c_.jobs->result_text(job.id);
+  if (!text) {
     throw ApiError(409, "no_result",
                    job.id + " ended " + std::string(to_string(job.status)) +
                        (job.error ? ": " + job.error->message : std::string(" before it ran")) +
                        "; it has no result");
   }
+  if (format == wire::ExportFormat::json) {
+    res.status = 200;  // the stored text, as written once when the job finished
+    res.set_content(*text, "application/json");
+    return;
+  }
+  const std::optional<json> result = json::parse(*text);
   const wire::GainsSource source{job.id, job.name};
   switch (format) {
     case wire::ExportFormat::json:
-      send_json(res, 200, *result);
-      return;
+      return;  // answered above
     case wire::ExportFormat::csv:
       send_export(res, format, wire::trace_csv(*result), job.id + "-trace.csv");
       return;
@@ -558,7 +634,7 @@ void Api::job_events(const httplib::Request& req, httplib::Response& res) {
     }
     since = std::max(since, v);
   }
-  const std::string id = existing_job(req).id;
+  const std::string id = existing_job(req)->id;
   if (c_.stopping()) {
     throw ApiError(503, "shutting_down", "the service is shutting down", "",
                    {{"Retry-After", retry_after(*c_.config)}});

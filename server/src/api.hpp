@@ -6,7 +6,10 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <string>
+#include <unordered_map>
 
 #include "api_error.hpp"
 #include "ehatune/core/cancel_token.hpp"
@@ -60,7 +63,20 @@ class Api {
 
  private:
   /// The job named by the path, or ApiError 404.
-  JobSummary existing_job(const httplib::Request& req) const;
+  std::shared_ptr<const JobSummary> existing_job(const httplib::Request& req) const;
+
+  /// A job's document (GET /v1/jobs/{id}) serialised once per version of the job (the
+  /// summary the manager shares until the job changes), cut where the clock-derived
+  /// progress.elapsed_seconds and progress.eta_seconds go.
+  struct JobDocument {
+    std::shared_ptr<const JobSummary> summary;  ///< the version it was made of
+    std::string tag;                            ///< its weak ETag
+    std::string head, middle, tail;             ///< head ELAPSED middle ETA tail
+  };
+  std::shared_ptr<const JobDocument> job_document(const std::shared_ptr<const JobSummary>& job);
+  static constexpr std::size_t kDocumentCacheSize = 1024;
+  std::mutex documents_mutex_;
+  std::unordered_map<std::string, std::shared_ptr<const JobDocument>> documents_;
   /// Reads a JSON body within the size limit (413), checks its media type (415).
   std::string json_body(const httplib::Request& req, httplib::Response& res,
                         const httplib::ContentReader& body) const;

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <set>
 #include <thread>
+#include <unordered_map>
 
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/server/job_leases.hpp"
@@ -26,10 +27,10 @@ struct QueuedJob {
   JobSpec spec;
   nlohmann::json normalised;
   // A job taken up from a durable store:
-  std::optional<SwarmState> resume;     ///< its last checkpoint
-  std::vector<nlohmann::json> history;  ///< the stored entries up to the checkpoint
-  bool cancel_on_start = false;         ///< its cancellation was asked before the restart
-  double elapsed_before = 0.0;          ///< its running time up to the checkpoint
+  std::optional<SwarmState> resume;   ///< its last checkpoint
+  std::vector<HistoryEntry> history;  ///< the stored entries up to the checkpoint
+  bool cancel_on_start = false;       ///< its cancellation was asked before the restart
+  double elapsed_before = 0.0;        ///< its running time up to the checkpoint
 };
 
 TimePoint now() {
@@ -94,20 +95,84 @@ struct JobManager::Impl {
     view = std::move(v);
   }
 
-  // Change notification for pollers and event streams.
+  // Change notification for pollers and event streams. `version` grows with every change;
+  // `job_versions[id]` with every change to that job, `epoch` with every change whose jobs are
+  // not named (then every job may have changed).
   mutable std::mutex change_mutex;
   mutable std::condition_variable changed;
   std::uint64_t version = 0;
+  std::uint64_t epoch = 0;
+  std::unordered_map<std::string, std::uint64_t> job_versions;
+
+  /// What a cached summary was read at: valid while neither its job nor the epoch changed.
+  struct CacheKey {
+    std::uint64_t job_version = 0;
+    std::uint64_t epoch = 0;
+    bool operator==(const CacheKey&) const = default;
+  };
+  CacheKey cache_key(const std::string& id) const {
+    const std::lock_guard lock(change_mutex);
+    const auto it = job_versions.find(id);
+    return CacheKey{it == job_versions.end() ? 0 : it->second, epoch};
+  }
+
+  // Summaries read from the store, per job, for as long as the job does not change: a poll of
+  // a job between two of its iterations is answered from memory. Read under the cache's own
+  // short lock; a miss reads the store outside it.
+  struct CachedSummary {
+    CacheKey key;
+    std::shared_ptr<const JobSummary> summary;
+    std::chrono::steady_clock::time_point read_at;
+  };
+  /// A cached summary is read again after this long even when no change was announced (the
+  /// store's retention sweep deletes jobs without the manager).
+  static constexpr std::chrono::seconds kSummaryMaxAge{1};
+  static constexpr std::size_t kSummaryCacheSize = 1024;
+  mutable std::mutex cache_mutex;
+  mutable std::unordered_map<std::string, CachedSummary> summaries;
+
+  std::shared_ptr<const JobSummary> find_shared(const std::string& id) const {
+    const CacheKey key = cache_key(id);  // before the read: the read is at least this new
+    const auto t = std::chrono::steady_clock::now();
+    {
+      const std::lock_guard lock(cache_mutex);
+      if (const auto it = summaries.find(id); it != summaries.end() && it->second.key == key &&
+                                              t - it->second.read_at < kSummaryMaxAge) {
+        return it->second.summary;
+      }
+    }
+    std::optional<JobSummary> job = store->find(id);
+    if (!job) return nullptr;
+    auto summary = std::make_shared<const JobSummary>(std::move(*job));
+    const std::lock_guard lock(cache_mutex);
+    if (summaries.size() >= kSummaryCacheSize) summaries.clear();
+    CachedSummary& slot = summaries[id];
+    // A concurrent reader may have stored a newer one meanwhile; either is right for `key`.
+    slot = CachedSummary{key, summary, t};
+    return summary;
+  }
 
   std::mutex join_mutex;  // join() may be called from the destructor and from a signal thread
 
   std::atomic<std::uint64_t> evaluations_total{0};
   std::atomic<std::uint64_t> plant_steps_total{0};
 
+  /// A change to jobs not named (every cached summary is stale).
   void bump() {
     {
       const std::lock_guard lock(change_mutex);
       ++version;
+      ++epoch;
+    }
+    changed.notify_all();
+  }
+
+  /// A change to job `id` (after the store has it).
+  void bump(const std::string& id) {
+    {
+      const std::lock_guard lock(change_mutex);
+      ++version;
+      ++job_versions[id];
     }
     changed.notify_all();
   }
@@ -162,7 +227,7 @@ struct JobManager::Impl {
         if (!park_it) user_cancelled.erase(job.id);
         publish();
       }
-      bump();
+      bump(job.id);
     }
   }
 
@@ -338,7 +403,7 @@ struct JobManager::Impl {
     JobOutcome out;
     try {
       store->mark_running(job.id, now());
-      bump();
+      bump(job.id);
       const JobSpec& spec = job.spec;
       const ParameterMapping mapping(spec.tuner.dimensions);
       const ControllerParams base = controller_params(spec);
@@ -353,7 +418,7 @@ struct JobManager::Impl {
       if (job.cancel_on_start) token.cancel();
       control.on_iteration = [&](const IterationReport& r, const SwarmState& swarm) {
         IterationUpdate u;
-        u.entry = wire::to_json(r, mapping);
+        u.entry = make_history_entry(r.iteration, wire::to_json(r, mapping));
         u.progress = JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
         u.best = JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
                          wire::gains_to_json(mapping.apply(base, r.gbest_position))};
@@ -363,7 +428,7 @@ struct JobManager::Impl {
         store->record_iteration(job.id, u, swarm);
         count(r.evaluations - counted, r.plant_steps);
         counted = r.evaluations;
-        bump();
+        bump(job.id);
       };
 
       const TuningOutcome t =
@@ -379,7 +444,13 @@ struct JobManager::Impl {
 
       // run_tuning reports the iterations of this run; the result has the whole history. Its spec
       // is the normalised one, exactly what `ehatune tune` prints.
-      out.result = wire::to_json(t, spec, job.resume ? job.history : std::vector<nlohmann::json>{});
+      // The entries before the checkpoint are parsed back here, once per job.
+      std::vector<nlohmann::json> earlier;
+      if (job.resume) {
+        earlier.reserve(job.history.size());
+        for (const HistoryEntry& e : job.history) earlier.push_back(nlohmann::json::parse(e.json));
+      }
+      out.result = wire::to_json(t, spec, earlier);
       out.stop_reason = std::string(to_string(t.stop));
       const std::size_t done = t.swarm ? t.swarm->iteration : (t.ziegler_nichols ? 1 : 0);
       out.progress = JobProgress{done, iteration_budget(spec), t.evaluations};
@@ -533,24 +604,36 @@ SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempote
     impl_->publish();
   }
   impl_->work_ready.notify_one();
-  impl_->bump();
+  impl_->bump(out.job.id);
   return out;
 }
 
 std::optional<JobSummary> JobManager::find(const std::string& id) const {
-  return impl_->store->find(id);
+  const std::shared_ptr<const JobSummary> job = impl_->find_shared(id);
+  if (!job) return std::nullopt;
+  return *job;
+}
+
+std::shared_ptr<const JobSummary> JobManager::find_shared(const std::string& id) const {
+  return impl_->find_shared(id);
 }
 
 JobPage JobManager::list(const JobQuery& query) const {
   return impl_->store->list(query);
 }
 
-std::optional<std::vector<nlohmann::json>> JobManager::history(const std::string& id,
-                                                               std::size_t since) const {
+std::optional<std::vector<HistoryEntry>> JobManager::history(const std::string& id,
+                                                             std::size_t since) const {
   return impl_->store->history(id, since);
 }
 
 std::optional<nlohmann::json> JobManager::result(const std::string& id) const {
+  const std::optional<std::string> text = impl_->store->result(id);
+  if (!text) return std::nullopt;
+  return nlohmann::json::parse(*text);
+}
+
+std::optional<std::string> JobManager::result_text(const std::string& id) const {
   return impl_->store->result(id);
 }
 
@@ -606,7 +689,7 @@ CancelResult JobManager::cancel(const std::string& id) {
     }
     impl_->publish();
   }
-  if (result == CancelResult::cancelled || result == CancelResult::requested) impl_->bump();
+  if (result == CancelResult::cancelled || result == CancelResult::requested) impl_->bump(id);
   return result;
 }
 
@@ -617,7 +700,7 @@ JobManager::PurgeResult JobManager::purge(const std::string& id) {
     if (!job) return PurgeResult::not_found;
     if (!is_finished(job->status) || !impl_->store->purge(id)) return PurgeResult::not_finished;
   }
-  impl_->bump();
+  impl_->bump(id);
   return PurgeResult::purged;
 }
 

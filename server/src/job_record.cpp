@@ -40,3 +40,26 @@ std::optional<std::uint64_t> job_sequence(std::string_view id) {
 }
 
 }  // namespace ehatune::server
+
+namespace ehatune::server {
+
+HistoryEntry make_history_entry(std::size_t iteration, const nlohmann::json& entry) {
+  return HistoryEntry{iteration,
+                      entry.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
+}
+
+std::string history_array(const std::vector<HistoryEntry>& entries) {
+  std::size_t size = 2;
+  for (const HistoryEntry& e : entries) size += e.json.size() + 1;
+  std::string out;
+  out.reserve(size);
+  out += '[';
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    if (i > 0) out += ',';
+    out += entries[i].json;
+  }
+  out += ']';
+  return out;
+}
+
+}  // namespace ehatune::server

@@ -14,8 +14,8 @@ namespace {
 
 struct Record {
   JobSummary summary;
-  std::vector<nlohmann::json> history;
-  std::optional<nlohmann::json> result;
+  std::vector<HistoryEntry> history;  ///< in iteration order
+  std::optional<std::string> result;  ///< the document's text, serialised once
 };
 
 class MemoryJobStore final : public JobStore {
@@ -108,23 +108,26 @@ class MemoryJobStore final : public JobStore {
     r.summary.finished_at = outcome.finished_at;
     if (outcome.progress) r.summary.progress = *outcome.progress;
     if (outcome.best) r.summary.best = *outcome.best;
-    r.result = outcome.result;
+    r.result.reset();
+    if (outcome.result) {
+      r.result = outcome.result->dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    }
     r.summary.has_result = outcome.result.has_value();
   }
 
-  std::optional<std::vector<nlohmann::json>> history(std::string_view id,
-                                                     std::size_t since) const override {
+  std::optional<std::vector<HistoryEntry>> history(std::string_view id,
+                                                   std::size_t since) const override {
     const std::lock_guard lock(mutex_);
     const Record* r = lookup(id);
     if (!r) return std::nullopt;
     // Entries are in iteration order.
-    const auto first = std::partition_point(
-        r->history.begin(), r->history.end(),
-        [&](const nlohmann::json& e) { return e.at("iteration").get<std::size_t>() <= since; });
-    return std::vector<nlohmann::json>(first, r->history.end());
+    const auto first =
+        std::partition_point(r->history.begin(), r->history.end(),
+                             [&](const HistoryEntry& e) { return e.iteration <= since; });
+    return std::vector<HistoryEntry>(first, r->history.end());
   }
 
-  std::optional<nlohmann::json> result(std::string_view id) const override {
+  std::optional<std::string> result(std::string_view id) const override {
     const std::lock_guard lock(mutex_);
     const Record* r = lookup(id);
     if (!r) return std::nullopt;

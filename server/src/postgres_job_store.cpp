@@ -21,6 +21,7 @@
 #include "ehatune/server/config.hpp"
 #include "ehatune/wire/swarm_state_json.hpp"
 #include "postgres_connection.hpp"
+#include "store_columns.hpp"
 
 namespace ehatune::server {
 
@@ -107,37 +108,13 @@ const std::vector<Migration>& migrations() {
   return m;
 }
 
-std::int64_t to_ns(TimePoint t) {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
-}
-
-TimePoint from_ns(std::int64_t ns) {
-  return TimePoint(std::chrono::duration_cast<TimePoint::duration>(std::chrono::nanoseconds(ns)));
-}
-
-std::string dump(const json& j) {
-  return j.dump(-1, ' ', false, json::error_handler_t::replace);
-}
-
-std::int64_t to_int(std::size_t v) {
-  return static_cast<std::int64_t>(v);
-}
-
-std::size_t to_size(std::int64_t v) {
-  return v < 0 ? 0 : static_cast<std::size_t>(v);
-}
-
-std::int64_t sequence_of(std::string_view id) {
-  const auto s = job_sequence(id);
-  if (!s) throw std::logic_error("job store: malformed job id " + std::string(id));
-  return static_cast<std::int64_t>(*s);
-}
-
-constexpr std::string_view kSummaryColumns =
-    "sequence, name, status, spec, fingerprint, idempotency_key, iteration, iterations, "
-    "evaluations, best_cost, best_status, best_gains, created_at, started_at, finished_at, "
-    "error_code, error_message, stop_reason, cancel_requested, "
-    "EXISTS (SELECT 1 FROM results r WHERE r.job = jobs.sequence), run_seconds";
+using detail::dump;
+using detail::from_ns;
+using detail::kSummaryColumns;
+using detail::sequence_of;
+using detail::to_int;
+using detail::to_ns;
+using detail::to_size;
 
 JobSummary read_summary(const pg::Result& r, int row) {
   JobSummary j;
@@ -292,9 +269,7 @@ class PostgresJobStore final : public SharedJobStore {
   void record_iteration(std::string_view id, const IterationUpdate& update,
                         const SwarmState& swarm) override {
     const std::int64_t seq = sequence_of(id);
-    const std::size_t iteration = update.entry.contains("iteration")
-                                      ? update.entry.at("iteration").get<std::size_t>()
-                                      : update.progress.iteration;
+    const std::size_t iteration = update.entry.iteration;
     const auto t = SteadyClock::now();
     bool due = false;
     {
@@ -324,7 +299,7 @@ class PostgresJobStore final : public SharedJobStore {
     if (r.affected() == 0) lost(*c, seq, id);
     (void)c->exec(
         "INSERT INTO history (job, iteration, entry) VALUES ($1, $2, $3)",
-        {param(seq), param(to_int(iteration)), param(std::string_view(dump(update.entry)))});
+        {param(seq), param(to_int(iteration)), param(std::string_view(update.entry.json))});
     if (due) write_checkpoint(*c, seq, swarm, update.best, update.elapsed_seconds);
     notify(*c, 'p', seq);
     tx.commit();
@@ -519,32 +494,34 @@ class PostgresJobStore final : public SharedJobStore {
     return out;
   }
 
-  std::optional<std::vector<json>> history(std::string_view id, std::size_t since) const override {
+  std::optional<std::vector<HistoryEntry>> history(std::string_view id,
+                                                   std::size_t since) const override {
     const auto seq = job_sequence(id);
     if (!seq) return std::nullopt;
     auto c = pool_.acquire();
     // One statement: the job's existence and its entries are one snapshot.
     const pg::Result r = c->exec(
-        "SELECT j.sequence, h.entry FROM jobs j LEFT JOIN history h ON h.job = j.sequence AND "
+        "SELECT j.sequence, h.entry, h.iteration FROM jobs j LEFT JOIN history h ON h.job = "
+        "j.sequence AND "
         "h.iteration > $2 WHERE j.sequence = $1 ORDER BY h.iteration",
         {param(static_cast<std::int64_t>(*seq)),
          param(static_cast<std::int64_t>(std::min<std::size_t>(since, INT64_MAX)))});
     if (r.rows() == 0) return std::nullopt;
-    std::vector<json> out;
+    std::vector<HistoryEntry> out;
     for (int i = 0; i < r.rows(); ++i) {
-      if (!r.is_null(i, 1)) out.push_back(json::parse(r.text(i, 1)));
+      if (!r.is_null(i, 1)) out.push_back(HistoryEntry{to_size(r.integer(i, 2)), r.text(i, 1)});
     }
     return out;
   }
 
-  std::optional<json> result(std::string_view id) const override {
+  std::optional<std::string> result(std::string_view id) const override {
     const auto seq = job_sequence(id);
     if (!seq) return std::nullopt;
     auto c = pool_.acquire();
     const pg::Result r = c->exec("SELECT document FROM results WHERE job = $1",
                                  {param(static_cast<std::int64_t>(*seq))});
     if (r.rows() == 0) return std::nullopt;
-    return json::parse(r.text(0, 0));
+    return r.text(0, 0);
   }
 
   bool durable() const override { return true; }
@@ -831,10 +808,13 @@ class PostgresJobStore final : public SharedJobStore {
     }
     const std::size_t kept = point.swarm ? point.swarm->iteration : 0;
     {
-      const pg::Result r =
-          c.exec("SELECT entry FROM history WHERE job = $1 AND iteration <= $2 ORDER BY iteration",
-                 {param(seq), param(to_int(kept))});
-      for (int i = 0; i < r.rows(); ++i) point.history.push_back(json::parse(r.text(i, 0)));
+      const pg::Result r = c.exec(
+          "SELECT entry, iteration FROM history WHERE job = $1 AND iteration <= $2 ORDER "
+          "BY iteration",
+          {param(seq), param(to_int(kept))});
+      for (int i = 0; i < r.rows(); ++i) {
+        point.history.push_back(HistoryEntry{to_size(r.integer(i, 1)), r.text(i, 0)});
+      }
     }
     if (point.history.size() != kept) {
       point = ResumePoint{};

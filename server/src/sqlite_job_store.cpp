@@ -1,7 +1,8 @@
-// The SQLite JobStore. Two connections to one file: the writer (the job manager's calls, one
-// transaction each) and a reader for the HTTP handlers, so that reads never wait for a write's
-// fsync (WAL lets readers see the last committed state while a write is in progress). Each
-// connection is guarded by its own mutex. A ":memory:" database has one connection for both.
+// The SQLite JobStore. One writer connection (the job manager's calls, one transaction each,
+// under the write mutex) and a pool of read-only connections for the HTTP handlers, each used by
+// one reader at a time, so that reads never wait for a write's fsync nor for each other (WAL lets
+// readers see the last committed state while a write is in progress). A ":memory:" database has
+// one connection for both.
 
 #include "ehatune/server/sqlite_job_store.hpp"
 
@@ -18,12 +19,15 @@
 #include <map>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 #include <thread>
 #include <type_traits>
+#include <vector>
 
 #include "ehatune/wire/swarm_state_json.hpp"
 #include "sqlite.hpp"
 #include "sqlite_schema.hpp"
+#include "store_columns.hpp"
 
 namespace ehatune::server {
 
@@ -38,38 +42,13 @@ using SteadyClock = std::chrono::steady_clock;
 
 constexpr const char* kInMemory = ":memory:";
 
-std::int64_t to_ns(TimePoint t) {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
-}
-
-TimePoint from_ns(std::int64_t ns) {
-  return TimePoint(std::chrono::duration_cast<TimePoint::duration>(std::chrono::nanoseconds(ns)));
-}
-
-std::string dump(const json& j) {
-  return j.dump(-1, ' ', false, json::error_handler_t::replace);
-}
-
-std::int64_t to_int(std::size_t v) {
-  return static_cast<std::int64_t>(v);
-}
-
-std::size_t to_size(std::int64_t v) {
-  return v < 0 ? 0 : static_cast<std::size_t>(v);
-}
-
-/// The sequence of a job id the manager gave; a malformed one is a programming error.
-std::int64_t sequence_of(std::string_view id) {
-  const auto s = job_sequence(id);
-  if (!s) throw std::logic_error("job store: malformed job id " + std::string(id));
-  return static_cast<std::int64_t>(*s);
-}
-
-constexpr std::string_view kSummaryColumns =
-    "sequence, name, status, spec, fingerprint, idempotency_key, iteration, iterations, "
-    "evaluations, best_cost, best_status, best_gains, created_at, started_at, finished_at, "
-    "error_code, error_message, stop_reason, cancel_requested, "
-    "EXISTS (SELECT 1 FROM results r WHERE r.job = jobs.sequence), run_seconds";
+using detail::dump;
+using detail::from_ns;
+using detail::kSummaryColumns;
+using detail::sequence_of;
+using detail::to_int;
+using detail::to_ns;
+using detail::to_size;
 
 JobSummary read_summary(const Statement& s) {
   JobSummary j;
@@ -152,6 +131,76 @@ class LockFile {
   int fd_ = -1;
 };
 
+/// Read-only connections to a file database, each lent to one reader at a time: a free one, or a
+/// new one while fewer than kMaxReaders are open (beyond that a reader waits for one to come
+/// back, which takes one short read).
+class ReaderPool {
+ public:
+  static constexpr std::size_t kMaxReaders = 8;
+
+  ReaderPool(std::string path, std::chrono::milliseconds busy_timeout)
+      : path_(std::move(path)), busy_timeout_(busy_timeout) {
+    free_.push_back(open());  // a file that cannot be read fails at start
+    opened_ = 1;
+  }
+
+  template <class F>
+  auto run(F& f) -> std::invoke_result_t<F&, Database&> {
+    std::unique_ptr<Database> db = take();
+    struct Back {
+      ReaderPool& pool;
+      std::unique_ptr<Database>& db;
+      ~Back() { pool.give_back(std::move(db)); }
+    } back{*this, db};
+    return f(*db);
+  }
+
+ private:
+  std::unique_ptr<Database> open() const {
+    auto db = std::make_unique<Database>(path_, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX);
+    sqlite3_busy_timeout(db->handle(), static_cast<int>(busy_timeout_.count()));
+    return db;
+  }
+
+  std::unique_ptr<Database> take() {
+    std::unique_lock lock(mutex_);
+    for (;;) {
+      if (!free_.empty()) {
+        std::unique_ptr<Database> db = std::move(free_.back());
+        free_.pop_back();
+        return db;
+      }
+      if (opened_ < kMaxReaders) {
+        ++opened_;
+        lock.unlock();
+        try {
+          return open();
+        } catch (...) {
+          const std::lock_guard again(mutex_);
+          --opened_;
+          throw;
+        }
+      }
+      returned_.wait(lock);
+    }
+  }
+
+  void give_back(std::unique_ptr<Database> db) {
+    {
+      const std::lock_guard lock(mutex_);
+      free_.push_back(std::move(db));
+    }
+    returned_.notify_one();
+  }
+
+  std::string path_;
+  std::chrono::milliseconds busy_timeout_;
+  std::mutex mutex_;
+  std::condition_variable returned_;
+  std::vector<std::unique_ptr<Database>> free_;
+  std::size_t opened_ = 0;
+};
+
 class SqliteJobStore final : public JobStore {
  public:
   explicit SqliteJobStore(const SqliteStoreOptions& options) : options_(options) {
@@ -188,11 +237,7 @@ class SqliteJobStore final : public JobStore {
     if (options_.max_page_count) {
       db.exec("PRAGMA max_page_count = " + std::to_string(*options_.max_page_count));
     }
-    if (file) {
-      reader_ =
-          std::make_unique<Database>(options_.path, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX);
-      sqlite3_busy_timeout(reader_->handle(), static_cast<int>(options_.busy_timeout.count()));
-    }
+    if (file) readers_ = std::make_unique<ReaderPool>(options_.path, options_.busy_timeout);
     if (options_.retention.count() > 0) {
       sweep();
       sweeper_ = std::thread([this] { sweeper_loop(); });
@@ -272,9 +317,7 @@ class SqliteJobStore final : public JobStore {
     const std::lock_guard lock(write_mutex_);
     Database& db = *writer_;
     const std::int64_t seq = sequence_of(id);
-    const std::size_t iteration = update.entry.contains("iteration")
-                                      ? update.entry.at("iteration").get<std::size_t>()
-                                      : update.progress.iteration;
+    const std::size_t iteration = update.entry.iteration;
     auto cadence = cadence_.find(seq);
     if (cadence == cadence_.end()) {
       cadence = cadence_.emplace(seq, Cadence{0, SteadyClock::now()}).first;
@@ -290,7 +333,7 @@ class SqliteJobStore final : public JobStore {
     db.query("INSERT INTO history (job, iteration, entry) VALUES (?, ?, ?)")
         ->bind(1, seq)
         .bind(2, to_int(iteration))
-        .bind(3, std::string_view(dump(update.entry)))
+        .bind(3, std::string_view(update.entry.json))
         .run();
     {
       Query q = db.query(
@@ -392,7 +435,7 @@ class SqliteJobStore final : public JobStore {
           "SELECT iteration, entry FROM history WHERE job = ? AND iteration <= ? "
           "ORDER BY iteration");
       q->bind(1, seq).bind(2, to_int(kept));
-      while (q->step()) point.history.push_back(json::parse(q->text(1)));
+      while (q->step()) point.history.push_back(HistoryEntry{to_size(q->integer(0)), q->text(1)});
     }
     if (point.history.size() != kept) {
       // The history does not reach the checkpoint (it always should): start afresh.
@@ -553,10 +596,11 @@ class SqliteJobStore final : public JobStore {
     });
   }
 
-  std::optional<std::vector<json>> history(std::string_view id, std::size_t since) const override {
+  std::optional<std::vector<HistoryEntry>> history(std::string_view id,
+                                                   std::size_t since) const override {
     const auto seq = job_sequence(id);
     if (!seq) return std::nullopt;
-    return read([&](Database& db) -> std::optional<std::vector<json>> {
+    return read([&](Database& db) -> std::optional<std::vector<HistoryEntry>> {
       // One read transaction: the job's existence and its entries are one snapshot.
       db.exec("BEGIN");
       struct End {
@@ -568,24 +612,25 @@ class SqliteJobStore final : public JobStore {
         q->bind(1, static_cast<std::int64_t>(*seq));
         if (!q->step()) return std::nullopt;
       }
-      std::vector<json> out;
-      Query q =
-          db.query("SELECT entry FROM history WHERE job = ? AND iteration > ? ORDER BY iteration");
+      std::vector<HistoryEntry> out;
+      Query q = db.query(
+          "SELECT iteration, entry FROM history WHERE job = ? AND iteration > ? ORDER BY "
+          "iteration");
       q->bind(1, static_cast<std::int64_t>(*seq))
           .bind(2, static_cast<std::int64_t>(std::min<std::size_t>(since, INT64_MAX)));
-      while (q->step()) out.push_back(json::parse(q->text(0)));
+      while (q->step()) out.push_back(HistoryEntry{to_size(q->integer(0)), q->text(1)});
       return out;
     });
   }
 
-  std::optional<json> result(std::string_view id) const override {
+  std::optional<std::string> result(std::string_view id) const override {
     const auto seq = job_sequence(id);
     if (!seq) return std::nullopt;
-    return read([&](Database& db) -> std::optional<json> {
+    return read([&](Database& db) -> std::optional<std::string> {
       Query q = db.query("SELECT document FROM results WHERE job = ?");
       q->bind(1, static_cast<std::int64_t>(*seq));
       if (!q->step()) return std::nullopt;
-      return json::parse(q->text(0));
+      return q->text(0);
     });
   }
 
@@ -607,13 +652,11 @@ class SqliteJobStore final : public JobStore {
     SteadyClock::time_point time;
   };
 
-  /// Runs `f` on the reader connection (the writer's for an in-memory database) under its lock.
+  /// Runs `f` on a read connection of the pool (the writer's, under its lock, for an in-memory
+  /// database).
   template <class F>
   auto read(F f) const -> std::invoke_result_t<F&, Database&> {
-    if (reader_) {
-      const std::lock_guard lock(read_mutex_);
-      return f(*reader_);
-    }
+    if (readers_) return readers_->run(f);
     const std::lock_guard lock(write_mutex_);
     return f(*writer_);
   }
@@ -681,8 +724,7 @@ class SqliteJobStore final : public JobStore {
   std::unique_ptr<LockFile> lock_;
   mutable std::mutex write_mutex_;
   std::unique_ptr<Database> writer_;
-  mutable std::mutex read_mutex_;
-  std::unique_ptr<Database> reader_;  // null for ":memory:"
+  std::unique_ptr<ReaderPool> readers_;  // null for ":memory:"
   std::map<std::int64_t, Cadence> cadence_;
 
   std::mutex sweeper_mutex_;

@@ -40,11 +40,11 @@ class ForwardingJobStore : public JobStore {
   void finish(std::string_view id, const JobOutcome& outcome) override {
     inner_->finish(id, outcome);
   }
-  [[nodiscard]] std::optional<std::vector<nlohmann::json>> history(
-      std::string_view id, std::size_t since) const override {
+  [[nodiscard]] std::optional<std::vector<HistoryEntry>> history(std::string_view id,
+                                                                 std::size_t since) const override {
     return inner_->history(id, since);
   }
-  [[nodiscard]] std::optional<nlohmann::json> result(std::string_view id) const override {
+  [[nodiscard]] std::optional<std::string> result(std::string_view id) const override {
     return inner_->result(id);
   }
   [[nodiscard]] bool durable() const override { return inner_->durable(); }

@@ -10,8 +10,10 @@
 /// with a tbb::global_control while the manager lives.
 ///
 /// Progress. run_tuning calls back after every iteration; the callback turns the report into a
-/// history entry (the same serialiser `ehatune tune` uses) and writes it to the store under the
-/// store's short lock. Readers copy from the store. Nobody but the runners ever simulates.
+/// history entry (the same serialiser `ehatune tune` uses), serialised once (HistoryEntry), and
+/// writes it to the store under the store's short lock. Readers copy from the store (history
+/// texts are spliced, never parsed back) or from the manager's summary cache, which keeps each
+/// job's summary until that job changes. Nobody but the runners ever simulates.
 ///
 /// Cancellation. Each job has a CancelToken, which the core checks between iterations, per
 /// candidate and every control period of a simulation; a cancelled job ends `cancelled` within one
@@ -127,10 +129,18 @@ class JobManager {
   SubmitResult submit(const JobSpec& spec, const std::string& idempotency_key = {});
 
   [[nodiscard]] std::optional<JobSummary> find(const std::string& id) const;
+  /// The job's summary, shared with other readers: answered from memory while the job has not
+  /// changed since the last read (and at most a second old), else read from the store. Null
+  /// for an unknown job.
+  [[nodiscard]] std::shared_ptr<const JobSummary> find_shared(const std::string& id) const;
   [[nodiscard]] JobPage list(const JobQuery& query) const;
-  [[nodiscard]] std::optional<std::vector<nlohmann::json>> history(const std::string& id,
-                                                                   std::size_t since) const;
+  /// Entries after iteration `since`, as recorded (see HistoryEntry); nullopt for an unknown job.
+  [[nodiscard]] std::optional<std::vector<HistoryEntry>> history(const std::string& id,
+                                                                 std::size_t since) const;
+  /// The result document (parsed); nullopt for an unknown job or one without a result.
   [[nodiscard]] std::optional<nlohmann::json> result(const std::string& id) const;
+  /// The result document's text as stored, for answers that send it unchanged.
+  [[nodiscard]] std::optional<std::string> result_text(const std::string& id) const;
 
   CancelResult cancel(const std::string& id);
 

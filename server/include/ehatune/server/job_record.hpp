@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace ehatune::server {
 
@@ -83,9 +84,26 @@ struct NewJob {
   TimePoint created_at{};
 };
 
+/// One history entry as it is kept and served: its iteration as a number and the entry's JSON
+/// text, serialised once when the iteration was recorded. Stores keep both; readers splice the
+/// text into their answers (history pages, event streams) and nobody parses it back.
+struct HistoryEntry {
+  std::size_t iteration = 0;  ///< the PSO iteration (1, 2, ...)
+  std::string json;           ///< wire::to_json(IterationReport, mapping), dumped compactly
+  bool operator==(const HistoryEntry&) const = default;
+};
+
+/// The entry of `iteration` with `entry`'s compact text (invalid UTF-8 replaced, as every
+/// document the service writes).
+[[nodiscard]] HistoryEntry make_history_entry(std::size_t iteration, const nlohmann::json& entry);
+
+/// `[e1,e2,...]`: the entries' texts spliced into one JSON array, byte-identical to dumping the
+/// parsed entries as an array.
+[[nodiscard]] std::string history_array(const std::vector<HistoryEntry>& entries);
+
 /// One finished iteration as the store records it.
 struct IterationUpdate {
-  nlohmann::json entry;  ///< wire::to_json(IterationReport, mapping): one history entry
+  HistoryEntry entry;  ///< one history entry (make_history_entry of wire::to_json(report, mapping))
   JobProgress progress;
   JobBest best;
   double elapsed_seconds = 0.0;  ///< the job's running time up to here, over all its runs

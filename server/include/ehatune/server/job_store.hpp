@@ -48,9 +48,9 @@ struct JobCounts {
 
 /// Where a job found unfinished at start continues.
 struct ResumePoint {
-  std::optional<SwarmState> swarm;      ///< the last checkpoint; nullopt: the job starts afresh
-  std::vector<nlohmann::json> history;  ///< the entries kept: iterations 1 .. swarm->iteration
-  double elapsed_seconds = 0.0;         ///< the job's running time up to the checkpoint (0 afresh)
+  std::optional<SwarmState> swarm;    ///< the last checkpoint; nullopt: the job starts afresh
+  std::vector<HistoryEntry> history;  ///< the entries kept: iterations 1 .. swarm->iteration
+  double elapsed_seconds = 0.0;       ///< the job's running time up to the checkpoint (0 afresh)
 };
 
 class JobStore {
@@ -74,11 +74,13 @@ class JobStore {
                                 const SwarmState& swarm) = 0;
   virtual void finish(std::string_view id, const JobOutcome& outcome) = 0;
 
-  /// History entries with `iteration > since`, in order; nullopt for an unknown job.
-  [[nodiscard]] virtual std::optional<std::vector<nlohmann::json>> history(
+  /// History entries with `iteration > since`, in order, as they were recorded (iteration and
+  /// text, never parsed back); nullopt for an unknown job.
+  [[nodiscard]] virtual std::optional<std::vector<HistoryEntry>> history(
       std::string_view id, std::size_t since) const = 0;
-  /// The result document; nullopt for an unknown job or one without a result.
-  [[nodiscard]] virtual std::optional<nlohmann::json> result(std::string_view id) const = 0;
+  /// The result document's JSON text, as the store wrote it once when the job finished; nullopt
+  /// for an unknown job or one without a result.
+  [[nodiscard]] virtual std::optional<std::string> result(std::string_view id) const = 0;
 
   /// True when jobs outlive the process: a restarted service resumes the unfinished ones, so a
   /// shutdown leaves them queued or running instead of cancelling them.
