@@ -17,6 +17,8 @@ add_library(ehatune_core
   src/reference.cpp
   src/rig_params.cpp
   src/rng.cpp
+  src/robust.cpp
+  src/scenarios.cpp
   src/simulator.cpp
   src/tuning_problem.cpp
   src/ziegler_nichols.cpp

@@ -45,6 +45,12 @@ ehatune_add_test(test_job_spec test_job_spec.cpp LIBS ehatune::wire)
 ehatune_add_test(test_result_json test_result_json.cpp LIBS ehatune::wire)
 # Constraints (Deb's rules), saturation_fraction and the h/10 re-check: short paper-rig jobs, ~1.5 s.
 ehatune_add_test(test_constraints test_constraints.cpp LIBS ehatune::wire)
+# Robust tuning over plant scenarios: per-scenario bits vs separate runs, aggregates, Latin
+# hypercube, threads/resume, bad specs through the server, one kill -9 of the real server (~15 s).
+ehatune_add_test(test_robust_tuning test_robust_tuning.cpp
+                 LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB SINGLE_PROCESS)
+target_compile_definitions(test_robust_tuning PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_robust_tuning ehatune)
 # Runs the real binary on temporary spec files.
 ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::wire)
 target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>"

@@ -4,6 +4,7 @@ add_library(ehatune_wire
   src/export_formats.cpp
   src/job_spec_json.cpp
   src/result_json.cpp
+  src/scenarios_json.cpp
   src/swarm_state_json.cpp
 )
 add_library(ehatune::wire ALIAS ehatune_wire)

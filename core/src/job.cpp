@@ -5,6 +5,7 @@
 
 #include "check.hpp"
 #include "ehatune/core/batch_evaluator.hpp"
+#include "ehatune/core/robust.hpp"
 
 namespace ehatune {
 
@@ -30,6 +31,14 @@ double plant_steps_per_job(const JobSpec& spec) {
   if (spec.tuner.method == TuningMethod::ziegler_nichols) {
     // Bracketing and bisection: about log2(Ku) + log2(1/tolerance) runs; 64 bounds it.
     return 64.0 * plant_steps_per_simulation(spec);
+  }
+  if (has_scenarios(spec)) {
+    // Every evaluation and the final report run each scenario; the final run the nominal too.
+    const double s = static_cast<double>(scenario_count(spec));
+    return (static_cast<double>(spec.tuner.pso.particles) *
+                static_cast<double>(spec.tuner.pso.iterations) * s +
+            s + 1.0) *
+           plant_steps_per_simulation(spec);
   }
   return static_cast<double>(spec.tuner.pso.particles) *
              static_cast<double>(spec.tuner.pso.iterations) * plant_steps_per_simulation(spec) +
@@ -127,6 +136,10 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     out.stop = control.cancel.cancelled() ? StopReason::cancelled : StopReason::iterations;
   } else {
     const ControllerTuningProblem<EhaPlant> problem = make_tuning_problem(spec);
+    // Robust tuning: the scenarios' aggregate is what the swarm minimises (robust.hpp).
+    std::optional<RobustTuningProblem> robust;
+    if (has_scenarios(spec)) robust.emplace(make_robust_problem(spec));
+    const Problem& minimised = robust ? static_cast<const Problem&>(*robust) : problem;
     const ParticleSwarm swarm = make_swarm(spec);
     const BatchEvaluator evaluator(control.threads);
     PsoRunControl run;
@@ -134,7 +147,7 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     run.cancel = control.cancel;
     run.resume = control.resume;
     run.elapsed_before = control.elapsed_before;
-    PsoResult pso = swarm.run(problem, evaluator, run);
+    PsoResult pso = swarm.run(minimised, evaluator, run);
     out.stop = pso.stop;
     out.history = std::move(pso.history);
     out.evaluations = pso.state.evaluations;
@@ -144,6 +157,7 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     out.swarm = std::move(pso.state);
     // The final run is not cancellable: a cancelled job still reports its best gains' response.
     out.best = simulate_params(spec, plant, params, std::nullopt);
+    if (robust) out.robust = robust->outcome(params);
     if (spec.tuner.recheck_tolerance > 0.0 && out.stop != StopReason::cancelled) {
       // Re-check: the same gains at h/10 (T_c / (h/10) stays an integer); no trace.
       JobSpec fine = spec;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "json_reader.hpp"
+#include "scenarios_json.hpp"
 
 namespace ehatune::wire {
 
@@ -206,6 +207,7 @@ Objective read_objective(ObjectReader& r) {
     // Canonical order, so equal objectives compare equal whatever the key order.
     std::sort(o.weights.begin(), o.weights.end());
   }
+  detail::read_aggregate(r, o);
   r.finish();
   return o;
 }
@@ -567,7 +569,9 @@ JobSpec parse_job_spec(const json& document, const JobLimits& limits) {
     ObjectReader r(*j, "/tuner");
     s.tuner = read_tuner(r, limits, s.objective.constraints);
   }
+  detail::read_scenarios(root, s, limits);
   root.finish();
+  detail::check_scenarios(s, limits);
   check_consistency(s, limits);
   return s;
 }
@@ -748,7 +752,7 @@ json to_json(const JobSpec& s) {
       {"constraints", constraints},
       {"recheck_tolerance", s.tuner.recheck_tolerance},
   };
-  return json{
+  json document{
       {"name", s.name},
       {"plant", plant},
       {"controller", controller},
@@ -761,6 +765,8 @@ json to_json(const JobSpec& s) {
       {"objective", {{"weights", weights}}},
       {"tuner", tuner},
   };
+  detail::write_scenarios(s, document);
+  return document;
 }
 
 }  // namespace ehatune::wire

@@ -1,6 +1,7 @@
 #include "ehatune/wire/result_json.hpp"
 
 #include "ehatune/wire/job_spec_json.hpp"
+#include "scenarios_json.hpp"
 
 #include <cmath>
 
@@ -166,6 +167,7 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
              {"violation", c.violation}};
     if (c.violation > 0.0) feasible = false;
   }
+  if (o.robust) feasible = o.robust->feasible();  // every scenario's, not the nominal run's
   out["feasible"] = feasible;
   out["constraints"] = constraints;
   json warnings = json::array();
@@ -186,6 +188,7 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
   }
   out["warnings"] = warnings;
   if (o.ziegler_nichols) out["ziegler_nichols"] = to_json(*o.ziegler_nichols);
+  if (o.robust) detail::write_robust(*o.robust, out);
   return out;
 }
 

@@ -16,6 +16,7 @@
 #include "ehatune/core/pso.hpp"
 #include "ehatune/core/reference.hpp"
 #include "ehatune/core/rig_params.hpp"
+#include "ehatune/core/scenarios.hpp"
 #include "ehatune/core/simulator.hpp"
 #include "ehatune/core/tuning_problem.hpp"
 #include "ehatune/core/ziegler_nichols.hpp"
@@ -68,6 +69,10 @@ struct JobSpec {
   std::size_t trace_points = 500;  ///< decimated trace of the final run
   Objective objective{};
   TunerSpec tuner{};
+  /// Robust tuning (robust.hpp): listed plant overrides, then `uncertainty.samples` Latin
+  /// hypercube draws. Neither: one plant, `plant` (today's job).
+  std::vector<PlantOverrides> scenarios;
+  Uncertainty uncertainty{};
 };
 
 /// Budget limits a job must stay within (the service enforces them on every request).
@@ -78,6 +83,7 @@ struct JobLimits {
   double max_plant_steps_per_job = 5e10;               ///< particles x iterations x T / h
   std::size_t max_trace_points = 100'000;
   std::size_t max_initial_particles = 1000;
+  std::size_t max_scenarios = 64;  ///< listed scenarios plus uncertainty samples
 };
 
 /// RK4 steps of one simulation of the spec, T / h.
@@ -138,6 +144,8 @@ struct TuningOutcome {
   SimulationOutcome best;  ///< the final gains simulated again, with metrics and trace
   /// PSO with recheck_tolerance > 0, not cancelled: the final gains at h/10.
   std::optional<Recheck> recheck;
+  /// A job with scenarios: the final gains on each, and their aggregate (what PSO minimised).
+  std::optional<RobustOutcome> robust;
   std::size_t evaluations = 0;
   double elapsed_seconds = 0.0;  ///< wall time of the tuning, `elapsed_before` included
 };

@@ -47,11 +47,18 @@ struct Constraint {
 /// `max(0, min - g) / s`), `s = |limit|`, 1 when the limit is 0. Dimensionless, 0 when met.
 [[nodiscard]] double violation(const Constraint& constraint, double value);
 
+/// How a robust job combines the costs of its scenarios (docs/model.md "Scenarios";
+/// scenarios.hpp): their mean, the worst (max), or the CVaR at `alpha`.
+enum class Aggregate { mean, worst, cvar };
+
 /// Cost `J = sum_i w_i m_i`. Default: RMSE alone (the paper's cost). `constraints` (none by
 /// default) rank candidates by Deb's rules (see Evaluation::violation), the cost is unchanged.
 struct Objective {
   std::vector<std::pair<Metric, double>> weights{{Metric::rmse, 1.0}};
   std::vector<Constraint> constraints;
+  /// Over the scenarios of a robust job (no effect with one plant).
+  Aggregate aggregate = Aggregate::mean;
+  double alpha = 1.0;  ///< CVaR level in (0, 1] (cvar only)
 };
 
 /// One constraint checked on a finished run.
