@@ -16,6 +16,7 @@ add_library(ehatune_cli
   src/arguments.cpp
   src/command_line.cpp
   src/completion.cpp
+  src/identify_inputs.cpp
   src/paper_command.cpp
   src/paper_report.cpp
   src/progress.cpp

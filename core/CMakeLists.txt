@@ -6,6 +6,7 @@ add_library(ehatune_core
   src/batch_evaluator.cpp
   src/controller.cpp
   src/eha_plant.cpp
+  src/identification.cpp
   src/job.cpp
   src/lane_engine.cpp
   src/lane_kernel.cpp

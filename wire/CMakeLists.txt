@@ -2,6 +2,7 @@
 # form of results. One small target that the CLI, the server and the client all link.
 add_library(ehatune_wire
   src/export_formats.cpp
+  src/identify_json.cpp
   src/job_spec_json.cpp
   src/result_json.cpp
   src/scenarios_json.cpp

@@ -8,6 +8,7 @@
 #include "ehatune/cli/command_line.hpp"
 #include "ehatune/wire/export_formats.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
+#include "identify_inputs.hpp"
 #include "remote.hpp"
 #include "remote_tables.hpp"
 #include "spec_input.hpp"
@@ -176,7 +177,9 @@ void print_simulation_table(const client::SimulationResult& r, std::ostream& out
 int submit_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   const OutputFormat format = output_format(a, out);
   const Client c = make_client(a);
-  const json spec = read_spec_document(a.positional()[0]);
+  json spec = read_spec_document(a.positional()[0]);
+  apply_data_option(a, spec);  // --data FILE.csv, --plant-from ID (identify_inputs.hpp)
+  if (const auto code = apply_plant_from(a, c, spec, err)) return *code;
   client::SubmitOptions options;
   if (const auto key = a.option("idempotency-key")) options.idempotency_key = *key;
   const auto job = c.submit(spec, options);

@@ -5,6 +5,7 @@
 #include "ehatune/wire/export_formats.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/wire/result_json.hpp"
+#include "identify_inputs.hpp"
 #include "progress.hpp"
 #include "remote.hpp"
 #include "remote_tables.hpp"
@@ -30,7 +31,7 @@ int simulate_command(const Arguments& a, std::ostream& out, std::ostream& err) {
 }
 
 int tune_command(const Arguments& a, std::ostream& out, std::ostream& err) {
-  const JobSpec spec = read_spec(a.positional().at(0));
+  const JobSpec spec = read_spec_with_data(a);  // --data FILE.csv fills the spec's data
   TuningControl control;
   control.threads = a.unsigned_option("threads", 0);
   const bool quiet = a.flag("quiet");
@@ -53,7 +54,8 @@ int tune_command(const Arguments& a, std::ostream& out, std::ostream& err) {
     ProgressSummary s;
     s.status = ok ? "succeeded" : "failed";
     s.iteration = outcome.history.size();
-    s.iterations = spec.tuner.method == TuningMethod::pso ? spec.tuner.pso.iterations : 0;
+    s.iterations =
+        spec.tuner.method != TuningMethod::ziegler_nichols ? spec.tuner.pso.iterations : 0;
     s.evaluations = outcome.evaluations;
     s.best_cost = outcome.best.evaluation.cost;
     s.elapsed_seconds = outcome.elapsed_seconds;

@@ -19,11 +19,17 @@ std::string_view to_string(TuningMethod method) {
       return "pso";
     case TuningMethod::ziegler_nichols:
       return "ziegler_nichols";
+    case TuningMethod::identify:
+      return "identify";
   }
   return "unknown";
 }
 
 double plant_steps_per_simulation(const JobSpec& spec) {
+  // Method identify: one replay runs the data's span t_last.
+  if (spec.tuner.method == TuningMethod::identify && spec.data && !spec.data->t.empty()) {
+    return spec.data->t.back() / spec.simulation.step;
+  }
   return spec.simulation.duration / spec.simulation.step;
 }
 
@@ -122,6 +128,7 @@ std::vector<double> parameter_values(const ParameterMapping& mapping, std::span<
 
 TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
   using Clock = std::chrono::steady_clock;
+  if (spec.tuner.method == TuningMethod::identify) return run_identification(spec, control);
   const auto start = Clock::now();
   TuningOutcome out;
   out.method = spec.tuner.method;

@@ -14,6 +14,7 @@
 #include <thread>
 #include <unordered_map>
 
+#include "ehatune/wire/identify_json.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/server/job_leases.hpp"
 #include "ehatune/wire/result_json.hpp"
@@ -38,7 +39,8 @@ TimePoint now() {
 }
 
 std::size_t iteration_budget(const JobSpec& spec) {
-  return spec.tuner.method == TuningMethod::pso ? spec.tuner.pso.iterations : 1;
+  // PSO and identify (a PSO over rig parameters) run iterations; ZN is one step.
+  return spec.tuner.method != TuningMethod::ziegler_nichols ? spec.tuner.pso.iterations : 1;
 }
 
 JobBest best_of(const SimulationOutcome& o) {
@@ -405,8 +407,6 @@ struct JobManager::Impl {
       store->mark_running(job.id, now());
       bump(job.id);
       const JobSpec& spec = job.spec;
-      const ParameterMapping mapping(spec.tuner.dimensions);
-      const ControllerParams base = controller_params(spec);
       std::size_t counted = job.resume ? job.resume->evaluations : 0;
 
       TuningControl control;
@@ -418,10 +418,10 @@ struct JobManager::Impl {
       if (job.cancel_on_start) token.cancel();
       control.on_iteration = [&](const IterationReport& r, const SwarmState& swarm) {
         IterationUpdate u;
-        u.entry = make_history_entry(r.iteration, wire::to_json(r, mapping));
+        u.entry = make_history_entry(r.iteration, wire::iteration_to_json(spec, r));
         u.progress = JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
         u.best = JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
-                         wire::gains_to_json(mapping.apply(base, r.gbest_position))};
+                         wire::iteration_gains_to_json(spec, r.gbest_position)};
         u.elapsed_seconds =
             job.elapsed_before +
             std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();

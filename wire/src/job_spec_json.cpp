@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "ehatune/wire/identify_json.hpp"
 #include "json_reader.hpp"
 #include "scenarios_json.hpp"
 
@@ -286,9 +287,11 @@ TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits,
     t.method = TuningMethod::pso;
   } else if (method == "ziegler_nichols") {
     t.method = TuningMethod::ziegler_nichols;
+  } else if (method == "identify") {
+    t.method = TuningMethod::identify;
   } else {
     fail("invalid_value", r.child("method"),
-         "unknown tuning method \"" + method + "\" (known: pso, ziegler_nichols)");
+         "unknown tuning method \"" + method + "\" (known: pso, ziegler_nichols, identify)");
   }
   PsoSettings& p = t.pso;
   p.particles = r.integer("particles", p.particles, 1, limits.max_particles);
@@ -418,6 +421,7 @@ TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits,
   if (const json* j = r.get("constraints"))
     constraints = read_constraints(*j, r.child("constraints"));
   t.recheck_tolerance = ranged(r, "recheck_tolerance", t.recheck_tolerance, Range::non_negative);
+  if (const json* j = r.get("identify")) t.identify = read_identify(*j, r.child("identify"));
   if (const json* zn = r.get("ziegler_nichols")) {
     ObjectReader zr(*zn, r.child("ziegler_nichols"));
     t.zn_step_amplitude = zr.number("step_amplitude", t.zn_step_amplitude);
@@ -570,9 +574,11 @@ JobSpec parse_job_spec(const json& document, const JobLimits& limits) {
     s.tuner = read_tuner(r, limits, s.objective.constraints);
   }
   detail::read_scenarios(root, s, limits);
+  if (const json* j = root.get("data")) s.data = read_data(*j, "/data");
   root.finish();
   detail::check_scenarios(s, limits);
   check_consistency(s, limits);
+  check_identification(s, limits);
   return s;
 }
 
@@ -766,6 +772,8 @@ json to_json(const JobSpec& s) {
       {"tuner", tuner},
   };
   detail::write_scenarios(s, document);
+  if (!s.tuner.identify.empty()) document["tuner"]["identify"] = identify_to_json(s.tuner.identify);
+  if (s.data) document["data"] = data_to_json(*s.data);
   return document;
 }
 

@@ -1,5 +1,6 @@
 #include "ehatune/wire/result_json.hpp"
 
+#include "ehatune/wire/identify_json.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "scenarios_json.hpp"
 
@@ -132,10 +133,9 @@ json to_json(const SimulationOutcome& o) {
 
 json to_json(const TuningOutcome& o, const JobSpec& spec,
              const std::vector<json>& earlier_history) {
-  const ParameterMapping mapping(spec.tuner.dimensions);
   json history = json::array();
   for (const json& e : earlier_history) history.push_back(e);
-  for (const IterationReport& r : o.history) history.push_back(to_json(r, mapping));
+  for (const IterationReport& r : o.history) history.push_back(iteration_to_json(spec, r));
   json out{
       {"method", to_string(o.method)},
       {"stop_reason", to_string(o.stop)},
@@ -189,6 +189,10 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
   out["warnings"] = warnings;
   if (o.ziegler_nichols) out["ziegler_nichols"] = to_json(*o.ziegler_nichols);
   if (o.robust) detail::write_robust(*o.robust, out);
+  if (o.identification) {
+    out["identification"] = identification_to_json(*o.identification, spec.trace_points);
+    out["plant"] = plant_to_json(spec, o.identification->rig);
+  }
   return out;
 }
 

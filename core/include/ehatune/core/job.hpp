@@ -12,6 +12,7 @@
 
 #include "ehatune/core/cancel_token.hpp"
 #include "ehatune/core/controller.hpp"
+#include "ehatune/core/identification.hpp"
 #include "ehatune/core/objective.hpp"
 #include "ehatune/core/pso.hpp"
 #include "ehatune/core/reference.hpp"
@@ -39,7 +40,7 @@ struct ControllerSpec {
   SmcParams smc{};
 };
 
-enum class TuningMethod { pso, ziegler_nichols };
+enum class TuningMethod { pso, ziegler_nichols, identify };
 [[nodiscard]] std::string_view to_string(TuningMethod method);
 
 /// How to tune.
@@ -56,6 +57,8 @@ struct TunerSpec {
   /// Re-check of a PSO job's final gains at `h/10` (docs/model.md "Re-check"): a warning when
   /// `|c_fine - c| / c` exceeds this. 0: no re-check. (Constraints live in the Objective.)
   double recheck_tolerance = 1e-3;
+  /// Method identify: the fitted rig parameters and their boxes (identification.hpp).
+  std::vector<IdentifiedDimension> identify;
 };
 
 /// Everything a job needs. Value-initialised, it is the paper scenario (docs/model.md): step of
@@ -69,6 +72,8 @@ struct JobSpec {
   std::size_t trace_points = 500;  ///< decimated trace of the final run
   Objective objective{};
   TunerSpec tuner{};
+  /// Method identify: the measured response (identification.hpp).
+  std::optional<MeasuredData> data;
   /// Robust tuning (robust.hpp): listed plant overrides, then `uncertainty.samples` Latin
   /// hypercube draws. Neither: one plant, `plant` (today's job).
   std::vector<PlantOverrides> scenarios;
@@ -144,6 +149,8 @@ struct TuningOutcome {
   SimulationOutcome best;  ///< the final gains simulated again, with metrics and trace
   /// PSO with recheck_tolerance > 0, not cancelled: the final gains at h/10.
   std::optional<Recheck> recheck;
+  /// Method identify: the fitted parameters, fit RMSE and residuals (`best` is the replay).
+  std::optional<IdentificationOutcome> identification;
   /// A job with scenarios: the final gains on each, and their aggregate (what PSO minimised).
   std::optional<RobustOutcome> robust;
   std::size_t evaluations = 0;
@@ -153,6 +160,13 @@ struct TuningOutcome {
 /// Runs the tuning the spec asks for. PSO results are bit-identical for any thread count and
 /// across export/resume. Throws std::invalid_argument for a spec the core cannot run.
 [[nodiscard]] TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control = {});
+
+/// Method identify: the identification problem of the spec's plant, box and data.
+[[nodiscard]] IdentificationProblem make_identification_problem(const JobSpec& spec);
+/// Method identify: PSO over the identification problem (bit-identical for any thread count and
+/// across export/resume); `best` is the fitted rig's replay (trace: x_r the measured x_p).
+[[nodiscard]] TuningOutcome run_identification(const JobSpec& spec,
+                                               const TuningControl& control = {});
 
 /// Converts a candidate in optimiser coordinates into parameter values of the tuned dimensions.
 [[nodiscard]] std::vector<double> parameter_values(const ParameterMapping& mapping,
