@@ -1,6 +1,7 @@
 # ehatune::client — the C++ client of the tuning service, over cpp-httplib; and ehatune::c, its
 # C interface (extern "C", JSON strings) as a shared library for MATLAB, Python ctypes, LabVIEW.
-# Both are installed with the engine and the spec, as the CMake package `ehatune`:
+# Both are installed with the core-free documents (ehatune::wire_documents), without the engine,
+# as the CMake package `ehatune` (it needs nlohmann-json and cpp-httplib only):
 #   find_package(ehatune REQUIRED)  target_link_libraries(tool PRIVATE ehatune::client)
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -12,14 +13,13 @@ endif()
 add_library(ehatune_client
   src/client.cpp
   src/sse.cpp
-  src/types.cpp
 )
 add_library(ehatune::client ALIAS ehatune_client)
 target_include_directories(ehatune_client PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # httplib is private: no public header includes it.
-target_link_libraries(ehatune_client PUBLIC ehatune::wire
+target_link_libraries(ehatune_client PUBLIC ehatune::wire_documents
                       PRIVATE PkgConfig::HTTPLIB Threads::Threads ehatune_warnings)
 set_target_properties(ehatune_client PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME client)
 

@@ -39,8 +39,4 @@ target_include_directories(ehatune_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(ehatune_core PRIVATE -ffp-contract=off)
 set_target_properties(ehatune_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-# Installed with the client (client/CMakeLists.txt writes the `ehatune` CMake package).
-include(GNUInstallDirs)
-set_target_properties(ehatune_core PROPERTIES EXPORT_NAME core)
-install(TARGETS ehatune_core EXPORT ehatuneTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# Not installed: the installed package (client/CMakeLists.txt) is the client without the engine.

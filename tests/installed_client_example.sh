@@ -3,6 +3,9 @@
 # a temporary prefix, build client/examples/lab_tool against that prefix (find_package(ehatune),
 # ehatune::client), start the installed `ehatune serve` on a free loopback port, run the lab tool
 # against it and check that it tuned a job; then stop the server. Every step is time-bounded.
+# The package is the client without the engine: its CMake config names no Eigen, oneTBB,
+# Highway or engine target, its headers include none of them, and the lab tool's compilation
+# reads no header of theirs (its compiler dependency file).
 #
 #   installed_client_example.sh BUILD_DIR SOURCE_DIR CMAKE CXX_COMPILER
 set -euo pipefail
@@ -37,6 +40,20 @@ bash -n "$prefix/share/bash-completion/completions/ehatune" || fail "the bash co
 if grep -rq -- "-Werror\|-Wold-style-cast" "$(dirname "$config")"; then
   fail "the installed package imposes the build's warning flags"
 fi
+# No engine in the package: neither its dependencies nor its targets.
+engine='Eigen3?|TBB|tbb|hwy|Highway|ehatune::(core|wire|server|cli)([^_[:alnum:]]|$)|ehatune_(core|wire|server|cli)([^_[:alnum:]]|$)'
+if grep -rEn "$engine" "$(dirname "$config")"; then
+  fail "the exported CMake config names the engine or its dependencies (above)"
+fi
+grep -q 'ehatune::client' "$(dirname "$config")"/ehatuneTargets.cmake ||
+  fail "the exported targets have no ehatune::client"
+grep -q 'ehatune::wire_documents' "$(dirname "$config")"/ehatuneTargets.cmake ||
+  fail "the exported targets have no ehatune::wire_documents"
+[ ! -e "$prefix/include/ehatune/core" ] || fail "the engine's headers are installed"
+[ -f "$prefix/include/ehatune/wire/documents.hpp" ] || fail "no document headers under $prefix"
+if grep -rEn '#include [<"](Eigen|tbb/|oneapi/|hwy/|ehatune/core/)' "$prefix/include"; then
+  fail "an installed header includes the engine or its dependencies (above)"
+fi
 
 echo "== build the lab tool against the installed package"
 timeout 300 "$cmake" -S "$source/client/examples/lab_tool" -B "$work/lab" \
@@ -44,6 +61,16 @@ timeout 300 "$cmake" -S "$source/client/examples/lab_tool" -B "$work/lab" \
   > "$work/lab-configure.log" || { cat "$work/lab-configure.log"; fail "configure failed"; }
 timeout 300 "$cmake" --build "$work/lab" > "$work/lab-build.log" 2>&1 ||
   { cat "$work/lab-build.log"; fail "build failed"; }
+# Every header the compiler read for the lab tool (its dependency file): none of the engine's.
+depfile=$(find "$work/lab" -name 'main.cpp.o.d' | head -n 1)
+[ -n "$depfile" ] || fail "no compiler dependency file for the lab tool"
+grep -q 'ehatune/client/client.hpp' "$depfile" || fail "the dependency file misses client.hpp"
+if grep -En 'eigen3|/tbb/|/oneapi/|/hwy/|ehatune/core/' "$depfile"; then
+  fail "the lab tool's compilation read the engine's headers (above)"
+fi
+if grep -rEn 'eigen3|tbb|hwy' "$work/lab/CMakeFiles/lab_tool.dir/flags.make"; then
+  fail "the lab tool compiles with the engine's include paths (above)"
+fi
 
 echo "== start the installed ehatune serve on a free port"
 mkdir -p "$work/data"

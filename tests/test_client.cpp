@@ -295,7 +295,7 @@ TEST_F(ClientAgainstServer, SubmitWaitHistoryResultAndListAJob) {
   json expected = wire::to_json(local, spec);
   expected["spec"] = wire::to_json(spec);
   EXPECT_EQ(without_elapsed(result->raw), without_elapsed(expected));
-  EXPECT_EQ(result->status, SimStatus::ok);
+  EXPECT_EQ(result->status, client::SimStatus::ok);
   EXPECT_EQ(result->history.size(), 5U);
   EXPECT_EQ(result->evaluations, 20U);
   EXPECT_EQ(result->gains.parallel.kp, local.best.controller.gains.kp);
@@ -415,16 +415,16 @@ TEST_F(ClientAgainstServer, SimulateIsTheEngineRun) {
   ASSERT_TRUE(r) << r.error().describe();
   const SimulationOutcome local = run_simulation(wire::parse_job_spec(doc));
   EXPECT_EQ(r->raw, wire::to_json(local));
-  EXPECT_EQ(r->status, SimStatus::ok);
+  EXPECT_EQ(r->status, client::SimStatus::ok);
   EXPECT_EQ(r->metrics.rmse, local.result.metrics.rmse);
-  EXPECT_EQ(r->gains.controller, ControllerType::pid);
+  EXPECT_EQ(r->gains.controller, client::ControllerType::pid);
   ASSERT_TRUE(r->gains.standard.has_value());
   EXPECT_NEAR(r->gains.standard->ti, 0.015, 1e-12);
   EXPECT_EQ(r->trace.size(), local.result.trace.size());
 
   JobSpec typed;
   typed.simulation.duration = 0.05;
-  const auto t = client_.simulate(typed);
+  const auto t = client_.simulate(wire::to_json(typed));  // an engine spec, written by wire
   ASSERT_TRUE(t) << t.error().describe();
   EXPECT_EQ(t->metrics.samples, 50U);
 
@@ -435,7 +435,7 @@ TEST_F(ClientAgainstServer, SimulateIsTheEngineRun) {
 }
 
 TEST_F(ClientAgainstServer, ZieglerNicholsIsTheEngineRun) {
-  const auto r = client_.ziegler_nichols(JobSpec{});
+  const auto r = client_.ziegler_nichols(json::object());
   ASSERT_TRUE(r) << r.error().describe();
   const ZieglerNicholsResult local = run_ziegler_nichols(JobSpec{});
   ASSERT_TRUE(r->found);
@@ -696,7 +696,7 @@ TEST(ClientDown, AServerThatIsDownIsATransportErrorWithinTheTimeout) {
   ClientOptions fast = quick_options(1s);
   const Client d(url, fast);
   for (const auto& e : {d.submit(json::object()).error(), d.list().error(),
-                        d.simulate(JobSpec{}).error(), d.wait("job-1", {}, 5s).error()}) {
+                        d.simulate(json::object()).error(), d.wait("job-1", {}, 5s).error()}) {
     EXPECT_EQ(e.kind, ErrorKind::transport) << e.describe();
   }
 }

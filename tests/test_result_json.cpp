@@ -21,6 +21,9 @@
 #include "ehatune/core/pso.hpp"
 #include "ehatune/core/tuning_problem.hpp"
 #include "ehatune/core/ziegler_nichols.hpp"
+#include "ehatune/wire/core_documents.hpp"
+#include "ehatune/wire/documents.hpp"
+#include "ehatune/wire/enum_names.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/wire/result_json.hpp"
 #include "ehatune/wire/spec_error.hpp"
@@ -212,9 +215,13 @@ TEST(ResultJson, IterationReportNamesGbest) {
 TEST(ResultJson, ZieglerNichols) {
   ehatune::ZieglerNicholsResult rows = ehatune::ziegler_nichols_rows(1700.0, 0.03);
   rows.envelope_slope = 0.0625;
+  rows.envelope_slope_resolution = 0.0078125;
+  rows.watch_seconds = 8.0;
   const json found = ehatune::wire::to_json(rows);
   EXPECT_TRUE(found["found"].get<bool>());
   EXPECT_EQ(found["envelope_slope"].get<double>(), 0.0625);
+  EXPECT_EQ(found["envelope_slope_resolution"].get<double>(), 0.0078125);
+  EXPECT_EQ(found["watch_seconds"].get<double>(), 8.0);
   EXPECT_EQ(found["ku"].get<double>(), 1700.0);
   EXPECT_EQ(found["tu"].get<double>(), 0.03);
   EXPECT_DOUBLE_EQ(found["kp"].get<double>(), 0.6 * 1700.0);
@@ -462,6 +469,267 @@ TEST(SwarmStateJson, MalformedDocumentsNameTheirPath) {
   resume.resume = through_text(other);
   const TestProblem problem;
   EXPECT_THROW((void)swarm.run(problem, BatchEvaluator(1), resume), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------------------------
+// readers (wire/documents: plain values, no engine) of the result documents
+
+namespace doc = ehatune::wire::doc;
+
+/// A result in the shape of /work/notes/contract.md, every optional part present.
+json contract_result() {
+  return json::parse(R"({
+    "method": "identify", "stop_reason": "stalled", "cost": 1.3e-7, "status": "ok",
+    "message": "", "evaluations": 140, "elapsed_seconds": 0.5,
+    "gains": {"controller": "smc_pid", "kp": 400, "ki": 9e4, "kd": 2.3, "lambda": 10,
+              "k_s": 10, "phi": 15, "standard": {"kp": 400, "ti": null, "td": 0.00575}},
+    "metrics": {"rmse": 1e-4, "iae": 1e-5, "ise": 1e-9, "itae": 1e-6, "max_abs_error": 1e-3,
+                "control_effort": 2.0, "chattering": 0.5, "saturation_fraction": 0.25,
+                "samples": 100, "overshoot": 1.5, "rise_time": 0.01, "settling_time": 0.05,
+                "steady_state_error": null},
+    "trace": {"t": [0, 0.001], "x_r": [0, 0.001], "x_p": [0, null], "u": [0, 1], "e": [0, 0]},
+    "history": [
+      {"iteration": 1, "evaluations": 4, "gbest": {"M": 50}, "gbest_cost": 2e-7,
+       "gbest_status": "ok", "gbest_feasible": true, "gbest_violation": 0, "best_cost": 2e-7,
+       "mean_cost": null, "failed": 0, "diversity": 0.5, "phase": "pso"},
+      {"iteration": 2, "evaluations": 6, "gbest": {"M": 49.9}, "gbest_cost": 1.3e-7,
+       "gbest_status": "ok", "best_cost": 1.3e-7, "failed": 0, "diversity": 0,
+       "phase": "polish", "step": "contract"}],
+    "feasible": false,
+    "constraints": {"overshoot": {"max": {"value": 1.5, "limit": 1.0, "margin": -0.5,
+                                          "violation": 0.5}},
+                    "rmse": {"max": {"value": 1e-4, "limit": 1e-3, "margin": 9e-4,
+                                     "violation": 0}}},
+    "recheck": {"step": 1e-6, "cost": 1.3e-7, "cost_fine": 1.4e-7, "rel": 0.077,
+                "tolerance": 1e-3, "status_fine": "diverged", "exceeded": true},
+    "warnings": ["no feasible gains found: these violate the constraints least", "recheck: x"],
+    "aggregate": {"method": "cvar", "alpha": 0.25, "cost": 1.2e-3, "count": 2},
+    "scenarios": [
+      {"index": 0, "source": "list", "plant": {"M": 40}, "cost": 1e-3, "status": "ok",
+       "message": "", "metrics": {"rmse": 1e-3, "iae": 0, "ise": 0, "itae": 0,
+       "max_abs_error": 0, "control_effort": 0, "chattering": 0, "saturation_fraction": 0,
+       "samples": 10, "overshoot": null, "rise_time": null, "settling_time": null,
+       "steady_state_error": null},
+       "feasible": true, "constraints": {"rmse": {"min": {"value": 1e-3, "limit": 1e-4,
+                                                          "margin": 9e-4, "violation": 0}}}},
+      {"index": 1, "source": "uncertainty", "plant": {"M": 61.5, "beta": 7e8}, "cost": 2e-3,
+       "status": "stroke_limit", "message": "stroke", "metrics": {"rmse": 2e-3, "iae": 0,
+       "ise": 0, "itae": 0, "max_abs_error": 0, "control_effort": 0, "chattering": 0,
+       "saturation_fraction": 0, "samples": 10}, "feasible": false, "constraints": {}}],
+    "polish": {"method": "nelder_mead", "budget": 200, "evaluations": 137,
+               "cost_before": 2e-7, "cost_after": 1.3e-7, "stop": "converged"},
+    "identification": {"mode": "closed_loop", "samples": 3,
+                       "parameters": {"M": 49.97, "B": 4003.1}, "fit_rmse": 1.3e-7,
+                       "residual": {"t": [0, 1, 2], "x_p_measured": [0, 1, 2],
+                                    "x_p_simulated": [0, 1.1, 2], "residual": [0, 0.1, 0]}},
+    "plant": {"M": 49.97, "B": 4003.1, "beta": 7e8},
+    "ziegler_nichols": {"found": true, "simulations": 30, "plant_steps": 3000, "ku": 2000,
+                        "tu": 0.02, "envelope_slope": 0.01, "watch_seconds": 2.5,
+                        "envelope_slope_resolution": 0.004,
+                        "rows": {"p": {"kp": 1000, "ki": 0, "kd": 0, "ti": null, "td": 0},
+                                 "pi": {"kp": 900, "ki": 54000, "kd": 0, "ti": 0.0167, "td": 0},
+                                 "pid": {"kp": 1200, "ki": 120000, "kd": 3, "ti": 0.01,
+                                         "td": 0.0025}}}
+  })");
+}
+
+TEST(ResultDocuments, EveryPartOfTheContractReadsAsTypedValues) {
+  const doc::TuningResult r = doc::tuning_result_from_json(contract_result());
+  EXPECT_EQ(r.method, "identify");
+  EXPECT_EQ(r.gains.controller, doc::ControllerType::smc_pid);
+  EXPECT_EQ(r.gains.standard->ti, kInf);  // null: no integral action
+  EXPECT_EQ(r.metrics.overshoot, 1.5);
+  EXPECT_FALSE(r.metrics.steady_state_error.has_value());
+  ASSERT_EQ(r.trace.size(), 2U);
+  EXPECT_TRUE(std::isnan(r.trace[1].x_p));  // a non-finite sample is null in JSON
+  ASSERT_EQ(r.history.size(), 2U);
+  EXPECT_EQ(r.history[0].phase, doc::Phase::pso);
+  EXPECT_FALSE(r.history[0].step.has_value());
+  EXPECT_EQ(r.history[0].gbest_feasible, true);
+  EXPECT_EQ(r.history[1].phase, doc::Phase::polish);
+  EXPECT_EQ(r.history[1].step, doc::PolishStep::contract);
+  EXPECT_FALSE(r.history[1].gbest_feasible.has_value());
+
+  EXPECT_EQ(r.feasible, false);
+  ASSERT_EQ(r.constraints.size(), 2U);  // in key order
+  EXPECT_EQ(r.constraints[0].metric, "overshoot");
+  EXPECT_EQ(r.constraints[0].bound, doc::Bound::max);
+  EXPECT_EQ(r.constraints[0].value, 1.5);
+  EXPECT_EQ(r.constraints[0].limit, 1.0);
+  EXPECT_EQ(r.constraints[0].margin, -0.5);
+  EXPECT_EQ(r.constraints[0].violation, 0.5);
+  EXPECT_EQ(r.constraints[1].metric, "rmse");
+  ASSERT_TRUE(r.recheck.has_value());
+  EXPECT_EQ(r.recheck->cost_fine, 1.4e-7);
+  EXPECT_EQ(r.recheck->status_fine, doc::SimStatus::diverged);
+  EXPECT_TRUE(r.recheck->exceeded);
+  ASSERT_EQ(r.warnings.size(), 2U);
+  EXPECT_EQ(r.warnings[1], "recheck: x");
+
+  ASSERT_TRUE(r.aggregate.has_value());
+  EXPECT_EQ(r.aggregate->method, doc::AggregateMethod::cvar);
+  EXPECT_EQ(r.aggregate->alpha, 0.25);
+  EXPECT_EQ(r.aggregate->count, 2U);
+  ASSERT_EQ(r.scenarios.size(), 2U);
+  EXPECT_EQ(r.scenarios[0].source, doc::ScenarioSource::list);
+  EXPECT_EQ(r.scenarios[0].plant, json({{"M", 40}}));
+  ASSERT_EQ(r.scenarios[0].constraints.size(), 1U);
+  EXPECT_EQ(r.scenarios[0].constraints[0].bound, doc::Bound::min);
+  EXPECT_EQ(r.scenarios[1].source, doc::ScenarioSource::uncertainty);
+  EXPECT_EQ(r.scenarios[1].status, doc::SimStatus::stroke_limit);
+  EXPECT_EQ(r.scenarios[1].message, "stroke");
+  EXPECT_EQ(r.scenarios[1].feasible, false);
+  EXPECT_EQ(r.scenarios[1].metrics.rmse, 2e-3);
+
+  ASSERT_TRUE(r.polish.has_value());
+  EXPECT_EQ(r.polish->method, "nelder_mead");
+  EXPECT_EQ(r.polish->budget, 200U);
+  EXPECT_EQ(r.polish->evaluations, 137U);
+  EXPECT_EQ(r.polish->stop, doc::PolishStop::converged);
+
+  ASSERT_TRUE(r.identification.has_value());
+  EXPECT_EQ(r.identification->mode, doc::IdentificationMode::closed_loop);
+  EXPECT_EQ(r.identification->samples, 3U);
+  ASSERT_EQ(r.identification->parameters.size(), 2U);
+  EXPECT_EQ(r.identification->parameters[0].name, "B");  // key order
+  EXPECT_EQ(r.identification->parameters[1].value, 49.97);
+  EXPECT_EQ(r.identification->residual, (std::vector<double>{0, 0.1, 0}));
+  EXPECT_EQ(r.plant.at("beta"), 7e8);
+
+  ASSERT_TRUE(r.ziegler_nichols.has_value());
+  EXPECT_EQ(r.ziegler_nichols->envelope_slope, 0.01);
+  EXPECT_EQ(r.ziegler_nichols->watch_seconds, 2.5);
+  EXPECT_EQ(r.ziegler_nichols->envelope_slope_resolution, 0.004);
+  EXPECT_EQ(r.ziegler_nichols->p.standard.ti, kInf);
+  EXPECT_EQ(r.ziegler_nichols->pid.parallel.kd, 3.0);
+}
+
+TEST(ResultDocuments, AJobWithoutTheFeaturesReadsAsEmptyParts) {
+  json j = contract_result();
+  for (const char* key : {"feasible", "constraints", "recheck", "warnings", "aggregate",
+                          "scenarios", "polish", "identification", "plant", "ziegler_nichols"}) {
+    j.erase(key);
+  }
+  for (json& e : j["history"]) {
+    e.erase("phase");
+    e.erase("step");
+  }
+  const doc::TuningResult r = doc::tuning_result_from_json(j);
+  EXPECT_FALSE(r.feasible.has_value());
+  EXPECT_TRUE(r.constraints.empty());
+  EXPECT_FALSE(r.recheck.has_value());
+  EXPECT_TRUE(r.warnings.empty());
+  EXPECT_FALSE(r.aggregate.has_value());
+  EXPECT_TRUE(r.scenarios.empty());
+  EXPECT_FALSE(r.polish.has_value());
+  EXPECT_FALSE(r.identification.has_value());
+  EXPECT_TRUE(r.plant.is_null());
+  EXPECT_FALSE(r.ziegler_nichols.has_value());
+  EXPECT_FALSE(r.history[1].phase.has_value());
+}
+
+TEST(ResultDocuments, AMisshapenPartNamesItsPath) {
+  struct Case {
+    const char* pointer;  ///< where the bad value goes
+    json value;
+    std::string path;  ///< the reported path
+  };
+  const std::vector<Case> cases{
+      {"/constraints/rmse/max/margin", "wide", "/constraints/rmse/max/margin"},
+      {"/constraints/rmse/above", json::object(), "/constraints/rmse/above"},
+      {"/recheck/status_fine", "melted", "/recheck/status_fine"},
+      {"/aggregate/method", "median", "/aggregate/method"},
+      {"/scenarios/1/source", "dream", "/scenarios/1/source"},
+      {"/scenarios/0/metrics/rmse", "x", "/scenarios/0/metrics/rmse"},
+      {"/polish/stop", "bored", "/polish/stop"},
+      {"/history/1/step", "jump", "/history/1/step"},
+      {"/identification/mode", "psychic", "/identification/mode"},
+      {"/identification/parameters/M", "heavy", "/identification/parameters/M"},
+      {"/identification/residual/residual", json::array({0, 1}),
+       "/identification/residual/residual"},
+      {"/warnings/0", 7, "/warnings/0"},
+      {"/trace/u", json::array({0}), "/trace/u"},
+      {"/gains/controller", "fuzzy", "/gains/controller"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.pointer);
+    json j = contract_result();
+    j[json::json_pointer(c.pointer)] = c.value;
+    try {
+      (void)doc::tuning_result_from_json(j);
+      ADD_FAILURE() << "accepted";
+    } catch (const doc::DocumentError& e) {
+      EXPECT_EQ(e.path(), c.path) << e.what();
+    }
+  }
+}
+
+TEST(ResultDocuments, ARealResultReadsBackAsItsValues) {
+  // Written by wire from a real job with a constraint it cannot meet, read by the client's
+  // reader: constraints with margins, feasible, the re-check and the warning.
+  const ehatune::JobSpec spec = ehatune::wire::parse_job_spec_text(
+      R"({"simulation": {"duration": 0.02, "trace_points": 10},
+          "tuner": {"particles": 3, "iterations": 2,
+                    "constraints": {"rmse": {"max": 1e-12}, "chattering": {"max": 1e9}}}})");
+  ehatune::TuningControl control;
+  control.threads = 1;
+  const ehatune::TuningOutcome tuned = ehatune::run_tuning(spec, control);
+  const json written = ehatune::wire::to_json(tuned, spec);
+  const doc::TuningResult r = doc::tuning_result_from_json(written);
+  EXPECT_EQ(r.cost, tuned.best.evaluation.cost);
+  EXPECT_EQ(r.gains.parallel.kp, tuned.best.controller.gains.kp);
+  EXPECT_EQ(r.metrics.rmse, tuned.best.result.metrics.rmse);
+  EXPECT_EQ(r.history.size(), tuned.history.size());
+  EXPECT_EQ(r.feasible, false);
+  ASSERT_EQ(r.constraints.size(), 2U);
+  EXPECT_EQ(r.constraints[0].metric, "chattering");
+  EXPECT_EQ(r.constraints[0].violation, 0.0);
+  EXPECT_GT(r.constraints[0].margin, 0.0);
+  EXPECT_EQ(r.constraints[1].metric, "rmse");
+  EXPECT_EQ(r.constraints[1].value, tuned.best.result.metrics.rmse);
+  EXPECT_EQ(r.constraints[1].limit, 1e-12);
+  EXPECT_GT(r.constraints[1].violation, 0.0);
+  ASSERT_TRUE(r.recheck.has_value());
+  EXPECT_EQ(r.recheck->exceeded, tuned.recheck->exceeded());
+  EXPECT_FALSE(r.warnings.empty());
+  // The engine's values back from the document.
+  const ehatune::Metrics m = ehatune::wire::to_core(r.metrics);
+  EXPECT_EQ(m.rmse, tuned.best.result.metrics.rmse);
+  EXPECT_EQ(m.overshoot_pct, tuned.best.result.metrics.overshoot_pct);
+  EXPECT_EQ(ehatune::wire::to_core(r.status), tuned.best.result.status);
+  EXPECT_EQ(ehatune::wire::to_core(r.gains.controller), tuned.best.controller.type);
+
+  // A Ziegler-Nichols result, written and read back into the engine's type.
+  const ehatune::ZieglerNicholsResult zn = ehatune::ziegler_nichols_rows(2000.0, 0.02);
+  const ehatune::ZieglerNicholsResult back =
+      ehatune::wire::to_core(doc::ziegler_nichols_from_json(ehatune::wire::to_json(zn)));
+  EXPECT_EQ(back.ku, zn.ku);
+  EXPECT_EQ(back.pid.parallel.ki, zn.pid.parallel.ki);
+  EXPECT_EQ(back.pi.standard.ti, zn.pi.standard.ti);
+  EXPECT_EQ(back.p.standard.ti, kInf);
+}
+
+TEST(EnumNames, EveryCoreNameIsTheTables) {
+  using ehatune::wire::enum_name;
+  for (std::size_t i = 0; i < ehatune::wire::kSimStatusNames.size(); ++i) {
+    const auto v = static_cast<SimStatus>(i);
+    EXPECT_EQ(ehatune::to_string(v), ehatune::wire::kSimStatusNames[i]);
+    EXPECT_EQ(ehatune::wire::name(v), ehatune::wire::kSimStatusNames[i]);
+    EXPECT_EQ(ehatune::wire::sim_status_named(ehatune::wire::kSimStatusNames[i]), v);
+    EXPECT_EQ(doc::to_string(static_cast<doc::SimStatus>(i)), ehatune::wire::kSimStatusNames[i]);
+  }
+  for (std::size_t i = 0; i < ehatune::wire::kControllerTypeNames.size(); ++i) {
+    const auto v = static_cast<ehatune::ControllerType>(i);
+    EXPECT_EQ(ehatune::to_string(v), ehatune::wire::kControllerTypeNames[i]);
+    EXPECT_EQ(ehatune::wire::controller_type_named(ehatune::wire::kControllerTypeNames[i]), v);
+  }
+  for (std::size_t i = 0; i < ehatune::wire::kStopReasonNames.size(); ++i) {
+    const auto v = static_cast<ehatune::StopReason>(i);
+    EXPECT_EQ(ehatune::to_string(v), ehatune::wire::kStopReasonNames[i]);
+    EXPECT_EQ(ehatune::wire::stop_reason_named(ehatune::wire::kStopReasonNames[i]), v);
+  }
+  EXPECT_EQ(ehatune::wire::name(static_cast<SimStatus>(99)), "unknown");
+  EXPECT_FALSE(ehatune::wire::sim_status_named("melted").has_value());
 }
 
 }  // namespace

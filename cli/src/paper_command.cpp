@@ -5,6 +5,8 @@
 #include "commands.hpp"
 #include "ehatune/cli/command_line.hpp"
 #include "ehatune/core/paper_experiment.hpp"
+#include "ehatune/wire/core_documents.hpp"
+#include "ehatune/wire/job_spec_json.hpp"
 #include "paper_report.hpp"
 #include "remote.hpp"
 
@@ -31,15 +33,16 @@ void print(const PaperReport& report, bool json, std::ostream& out) {
   }
 }
 
-PaperReportRow row_of(const std::string& name, const client::ControllerGains& g, SimStatus status,
-                      const Metrics& metrics) {
+/// A row of Table II from the service's documents (plain values) in the engine's types.
+PaperReportRow row_of(const std::string& name, const client::ControllerGains& g,
+                      client::SimStatus status, const client::Metrics& metrics) {
   PaperReportRow row;
   row.name = name;
-  row.controller.type = g.controller;
-  row.controller.gains = g.parallel;
-  row.controller.smc = g.smc;
-  row.metrics = metrics;
-  row.status = std::string(to_string(status));
+  row.controller.type = wire::to_core(g.controller);
+  row.controller.gains = wire::to_core(g.parallel);
+  row.controller.smc = wire::to_core(g.smc);
+  row.metrics = wire::to_core(metrics);
+  row.status = std::string(client::to_string(status));
   return row;
 }
 
@@ -80,12 +83,13 @@ int remote_paper(const Arguments& a, std::ostream& out, std::ostream& err) {
   JobSpec spec = paper_job_spec(a.unsigned_option("seed", 1));
 
   if (!quiet) err << "Ziegler-Nichols on " << c.url() << " ...\n";
-  const auto zn = c.ziegler_nichols(spec);
-  if (!zn) return report_error("paper", zn.error(), err);
-  spec = paper_tuning_spec(std::move(spec), *zn, !a.flag("no-warm-start"));
+  const auto zn_answer = c.ziegler_nichols(wire::to_json(spec));
+  if (!zn_answer) return report_error("paper", zn_answer.error(), err);
+  const ZieglerNicholsResult zn = wire::to_core(*zn_answer);
+  spec = paper_tuning_spec(std::move(spec), zn, !a.flag("no-warm-start"));
   const PidGains zn_gains = spec.controller.gains;
 
-  const auto job = c.submit(spec);
+  const auto job = c.submit(wire::to_json(spec));
   if (!job) return report_error("paper", job.error(), err);
   if (!quiet) {
     err << "submitted " << job->id << ": PSO " << spec.tuner.pso.particles << " particles x "
@@ -110,7 +114,7 @@ int remote_paper(const Arguments& a, std::ostream& out, std::ostream& err) {
     JobSpec s = spec;
     s.controller.type = type;
     s.controller.gains = gains;
-    return c.simulate(s);
+    return c.simulate(wire::to_json(s));
   };
   const auto pid_zn = simulate_with(ControllerType::pid, zn_gains);
   if (!pid_zn) return report_error("paper", pid_zn.error(), err);
@@ -120,8 +124,8 @@ int remote_paper(const Arguments& a, std::ostream& out, std::ostream& err) {
   if (!smc_paper) return report_error("paper", smc_paper.error(), err);
 
   PaperReport report;
-  report.zn = *zn;
-  report.pso_gains = pso->gains.parallel;
+  report.zn = zn;
+  report.pso_gains = wire::to_core(pso->gains.parallel);
   report.rows.push_back(row_of("PID+ZN", pid_zn->gains, pid_zn->status, pid_zn->metrics));
   report.rows.push_back(row_of("SMC+ZN", smc_zn->gains, smc_zn->status, smc_zn->metrics));
   report.rows.push_back(row_of("SMC+PSO", pso->gains, pso->status, pso->metrics));
@@ -133,7 +137,7 @@ int remote_paper(const Arguments& a, std::ostream& out, std::ostream& err) {
   report.pso_elapsed_seconds = pso->elapsed_seconds;
   report.stop_reason = pso->stop_reason;
   print(report, json, out);
-  return zn->found ? kExitOk : kExitJobFailed;
+  return zn.found ? kExitOk : kExitJobFailed;
 }
 
 }  // namespace ehatune::cli

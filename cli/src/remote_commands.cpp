@@ -122,14 +122,15 @@ void print_history_table(const client::History& h, std::ostream& out) {
 }
 
 namespace {
-void print_run_rows(const client::ControllerGains& g, SimStatus status, const std::string& message,
-                    double cost, const Metrics& m, std::ostream& out) {
+void print_run_rows(const client::ControllerGains& g, client::SimStatus status,
+                    const std::string& message, double cost, const client::Metrics& m,
+                    std::ostream& out) {
   const auto row = [&](const std::string& name, const std::string& value) {
     out << pad(name, 12) << value << "\n";
   };
-  row("status", std::string(to_string(status)) + (message.empty() ? "" : ": " + message));
+  row("status", std::string(client::to_string(status)) + (message.empty() ? "" : ": " + message));
   row("cost", number("%.8g", cost));
-  std::string gains = std::string(to_string(g.controller)) + "  kp " +
+  std::string gains = std::string(client::to_string(g.controller)) + "  kp " +
                       number("%.7g", g.parallel.kp) + "  ki " + number("%.7g", g.parallel.ki) +
                       "  kd " + number("%.7g", g.parallel.kd);
   if (g.standard) {
@@ -137,7 +138,7 @@ void print_run_rows(const client::ControllerGains& g, SimStatus status, const st
              number("%.5g", g.standard->td) + " s]";
   }
   row("gains", gains);
-  if (g.controller == ControllerType::smc_pid) {
+  if (g.controller == client::ControllerType::smc_pid) {
     row("smc", "lambda " + number("%.6g", g.smc.lambda) + "  k_s " + number("%.6g", g.smc.k_s) +
                    "  phi " + number("%.6g", g.smc.phi));
   }
@@ -146,7 +147,7 @@ void print_run_rows(const client::ControllerGains& g, SimStatus status, const st
   row("itae", number("%.6g", m.itae) + " m s^2");
   row("max |e|", number("%.6g", m.max_abs_error) + " m");
   if (m.has_step_metrics()) {
-    row("overshoot", optional_number("%.3f", m.overshoot_pct, " %"));
+    row("overshoot", optional_number("%.3f", m.overshoot, " %"));
     row("rise time", optional_number("%.4f", m.rise_time, " s"));
     row("settling", optional_number("%.4f", m.settling_time, " s"));
     row("ss error", optional_number("%.4g", m.steady_state_error, " m"));
@@ -154,6 +155,94 @@ void print_run_rows(const client::ControllerGains& g, SimStatus status, const st
   row("effort", number("%.6g", m.control_effort) + " V^2 s");
   row("chattering", number("%.6g", m.chattering) + " V");
   row("saturated", number("%.1f", 100.0 * m.saturation_fraction) + " % of samples");
+}
+
+/// "rmse <= 0.001: 0.0008 (margin 0.0002)" per constraint, "VIOLATED by" when not met.
+void print_constraint_rows(const std::string& label,
+                           const std::vector<client::ConstraintResult>& constraints,
+                           std::ostream& out) {
+  for (const client::ConstraintResult& c : constraints) {
+    std::string text = c.metric + (c.bound == client::Bound::max ? " <= " : " >= ") +
+                       number("%.6g", c.limit) + ": " + number("%.6g", c.value);
+    text += c.violation > 0.0 ? "  VIOLATED by " + number("%.4g", c.violation)
+                              : "  (margin " + number("%.4g", c.margin) + ")";
+    out << pad(label, 12) << text << "\n";
+  }
+}
+
+/// The parts of a result that only some jobs have: constraints, feasibility, the re-check,
+/// warnings, scenarios, polish, identification, the longer ZN watch.
+void print_result_extras(const client::TuningResult& r, std::ostream& out) {
+  const auto row = [&](const std::string& name, const std::string& value) {
+    out << pad(name, 12) << value << "\n";
+  };
+  if (r.feasible && (!r.constraints.empty() || !*r.feasible)) {
+    row("feasible", *r.feasible ? "yes" : "NO");
+  }
+  print_constraint_rows("constraint", r.constraints, out);
+  if (r.recheck) {
+    const client::Recheck& k = *r.recheck;
+    row("recheck", "cost at step/10 (" + number("%.3g", k.step) + " s) " +
+                       number("%.8g", k.cost_fine) + ", rel " + number("%.3g", k.rel) +
+                       (k.exceeded ? "  EXCEEDS" : "  within") + " tolerance " +
+                       number("%.3g", k.tolerance) +
+                       (k.status_fine == client::SimStatus::ok
+                            ? ""
+                            : " (" + std::string(client::to_string(k.status_fine)) + ")"));
+  }
+  for (const std::string& w : r.warnings) row("warning", w);
+  if (r.aggregate) {
+    const client::Aggregate& g = *r.aggregate;
+    row("aggregate", std::string(client::to_string(g.method)) +
+                         (g.alpha ? " (alpha " + number("%.3g", *g.alpha) + ")" : "") + " of " +
+                         std::to_string(g.count) + " scenarios: cost " + number("%.8g", g.cost));
+  }
+  if (!r.scenarios.empty()) {
+    out << pad("scenarios", 12) << pad("#", 4) << pad("source", 13) << pad("status", 14)
+        << pad("cost", 15) << pad("rmse [m]", 15) << pad("feasible", 10) << "plant\n";
+    for (const client::ScenarioResult& sc : r.scenarios) {
+      out << pad("", 12) << pad(std::to_string(sc.index), 4)
+          << pad(std::string(client::to_string(sc.source)), 13)
+          << pad(std::string(client::to_string(sc.status)), 14)
+          << pad(number("%.8g", sc.cost), 15) << pad(number("%.6g", sc.metrics.rmse), 15)
+          << pad(sc.feasible ? (*sc.feasible ? "yes" : "NO") : "-", 10)
+          << (sc.plant.is_object() && !sc.plant.empty() ? sc.plant.dump() : "nominal") << "\n";
+      for (const client::ConstraintResult& c : sc.constraints) {
+        if (c.violation > 0.0) {
+          print_constraint_rows("  #" + std::to_string(sc.index), {c}, out);
+        }
+      }
+    }
+  }
+  if (r.polish) {
+    const client::Polish& p = *r.polish;
+    row("polish", p.method + ": cost " + number("%.8g", p.cost_before) + " -> " +
+                      number("%.8g", p.cost_after) + " in " + std::to_string(p.evaluations) + "/" +
+                      std::to_string(p.budget) + " evaluations (stop: " +
+                      std::string(client::to_string(p.stop)) + ")");
+  }
+  if (r.identification) {
+    const client::Identification& id = *r.identification;
+    row("identified", std::string(client::to_string(id.mode)) + " from " +
+                          std::to_string(id.samples) + " samples, fit rmse " +
+                          number("%.6g", id.fit_rmse) + " m");
+    for (const client::FittedParameter& p : id.parameters) {
+      row("  " + p.name, number("%.8g", p.value));
+    }
+  }
+  if (r.ziegler_nichols && r.ziegler_nichols->found) {
+    const client::ZieglerNichols& z = *r.ziegler_nichols;
+    std::string text = "Ku " + number("%.6g", z.ku) + " V/m, Tu " + number("%.6g", z.tu) + " s";
+    if (z.envelope_slope) {
+      text += ", envelope slope " + number("%.4g", *z.envelope_slope);
+      if (z.envelope_slope_resolution) {
+        text += " +- " + number("%.2g", *z.envelope_slope_resolution);
+      }
+      text += " 1/s";
+    }
+    if (z.watch_seconds) text += ", watched " + number("%.4g", *z.watch_seconds) + " s";
+    row("zn", text);
+  }
 }
 }  // namespace
 
@@ -163,6 +252,7 @@ void print_result_table(const std::string& id, const client::TuningResult& r, st
       << " iterations, " << r.evaluations << " evaluations, " << number("%.2f", r.elapsed_seconds)
       << " s)\n";
   print_run_rows(r.gains, r.status, r.message, r.cost, r.metrics, out);
+  print_result_extras(r, out);
 }
 
 void print_simulation_table(const client::SimulationResult& r, std::ostream& out) {
@@ -249,7 +339,7 @@ int result_command(const Arguments& a, std::ostream& out, std::ostream& err) {
   } else {
     format == OutputFormat::json ? print_json(r->raw, out) : print_result_table(id, *r, out);
   }
-  return r->status == SimStatus::ok ? kExitOk : kExitJobFailed;
+  return r->status == client::SimStatus::ok ? kExitOk : kExitJobFailed;
 }
 
 int cancel_command(const Arguments& a, std::ostream& out, std::ostream& err) {
@@ -289,7 +379,7 @@ int remote_simulate(const Arguments& a, std::ostream& out, std::ostream& err) {
   } else {
     format == OutputFormat::json ? print_json(r->raw, out) : print_simulation_table(*r, out);
   }
-  return r->status == SimStatus::ok ? kExitOk : kExitJobFailed;
+  return r->status == client::SimStatus::ok ? kExitOk : kExitJobFailed;
 }
 
 }  // namespace ehatune::cli

@@ -9,7 +9,7 @@
 
 #include "ehatune/client/client.hpp"
 #include "ehatune/client/ehatune_client.h"
-#include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/json_text.hpp"
 
 using ehatune::client::Client;
 using ehatune::client::ClientError;

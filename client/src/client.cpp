@@ -14,9 +14,6 @@
 #include <thread>
 
 #include "ehatune/client/sse.hpp"
-#include "ehatune/wire/job_spec_json.hpp"
-// After Eigen (through the core headers): httplib.h brings <resolv.h>, whose `_res` macro
-// breaks Eigen.
 #include <httplib.h>
 
 namespace ehatune::client {
@@ -207,12 +204,11 @@ ClientError http_error(int status, const std::string& body, const httplib::Heade
   e.http_status = status;
   e.retry_after_seconds = retry_after(headers);
   try {
-    const json j = json::parse(body);
-    const json& err = j.at("error");
-    e.code = err.value("code", "");
-    e.message = err.value("message", "");
-    e.path = err.value("path", "");
-  } catch (const json::exception&) {
+    const ErrorInfo err = error_from_json(json::parse(body));
+    e.code = err.code;
+    e.message = err.message;
+    e.path = err.path;
+  } catch (const std::exception&) {  // not JSON, or not the API's error document
     e.code = "http_" + std::to_string(status);
     e.message = body.substr(0, 200);
   }
@@ -459,10 +455,6 @@ const ClientOptions& Client::options() const {
 // ---------------------------------------------------------------------------------------------
 // jobs
 
-Result<JobInfo> Client::submit(const JobSpec& spec, const SubmitOptions& options) const {
-  return submit(wire::to_json(spec), options);
-}
-
 Result<JobInfo> Client::submit(const json& spec, const SubmitOptions& options) const {
   Request r = post("/v1/jobs", spec);
   r.headers.emplace("Idempotency-Key",
@@ -502,21 +494,13 @@ Result<JobInfo> Client::cancel(const std::string& id) const {
 // ---------------------------------------------------------------------------------------------
 // synchronous runs
 
-Result<SimulationResult> Client::simulate(const JobSpec& spec) const {
-  return simulate(wire::to_json(spec));
-}
-
 Result<SimulationResult> Client::simulate(const json& spec) const {
   return typed<SimulationResult>(*settings_, post("/v1/simulate", spec), {200},
                                  simulation_from_json);
 }
 
-Result<ZieglerNicholsResult> Client::ziegler_nichols(const JobSpec& spec) const {
-  return ziegler_nichols(wire::to_json(spec));
-}
-
-Result<ZieglerNicholsResult> Client::ziegler_nichols(const json& spec) const {
-  return typed<ZieglerNicholsResult>(*settings_, post("/v1/ziegler-nichols", spec), {200},
+Result<ZieglerNichols> Client::ziegler_nichols(const json& spec) const {
+  return typed<ZieglerNichols>(*settings_, post("/v1/ziegler-nichols", spec), {200},
                                      ziegler_nichols_from_json);
 }
 

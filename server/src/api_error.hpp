@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include "ehatune/wire/documents.hpp"
+
 namespace ehatune::server::detail {
 
 class ApiError : public std::runtime_error {
@@ -35,10 +37,10 @@ class ApiError : public std::runtime_error {
   Headers headers_;
 };
 
-/// The error document.
+/// The error document (wire::doc::to_json(ErrorInfo); the client reads it with error_from_json).
 inline nlohmann::json error_body(const std::string& code, const std::string& message,
                                  const std::string& path) {
-  return nlohmann::json{{"error", {{"code", code}, {"message", message}, {"path", path}}}};
+  return wire::doc::to_json(wire::doc::ErrorInfo{code, message, path});
 }
 
 }  // namespace ehatune::server::detail

@@ -1,5 +1,6 @@
 // A small lab tool on ehatune::client: submits a tuning job for the rig's SMC, follows it, and
-// prints the tuned gains. Usage: lab_tool [URL] (default: EHATUNE_URL, else
+// prints the tuned gains. It needs only the installed client package (nlohmann-json and
+// cpp-httplib), no engine: the spec is a JSON document, the answers are plain values. Usage: lab_tool [URL] (default: EHATUNE_URL, else
 // http://127.0.0.1:8080). Exit status 0 when the job succeeded.
 
 #include <cstdio>
@@ -13,12 +14,11 @@ int main(int argc, char** argv) {
   const char* env = std::getenv("EHATUNE_URL");
   const std::string url = argc > 1 ? argv[1] : (env != nullptr ? env : "http://127.0.0.1:8080");
 
-  // The job as engine values: the paper rig and controller, a short run and a small swarm.
-  ehatune::JobSpec spec;
-  spec.name = "lab tool";
-  spec.simulation.duration = 0.1;
-  spec.tuner.pso.particles = 6;
-  spec.tuner.pso.iterations = 10;
+  // The job as a spec document (README.md "Job spec"): the paper rig and controller (the
+  // defaults), a short run and a small swarm.
+  const nlohmann::json spec{{"name", "lab tool"},
+                            {"simulation", {{"duration", 0.1}}},
+                            {"tuner", {{"particles", 6}, {"iterations", 10}}}};
 
   ehatune::client::ClientOptions options;
   options.timeout = std::chrono::seconds(20);
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
     std::cerr << "lab_tool: " << result.error().describe() << "\n";
     return 1;
   }
-  const ehatune::PidGains& g = result->gains.parallel;
+  const ehatune::client::PidGains& g = result->gains.parallel;
   std::printf("gains: kp %.4f  ki %.6g  kd %.6f\n", g.kp, g.ki, g.kd);
   std::printf("rmse %.8f m after %zu evaluations\n", result->metrics.rmse, result->evaluations);
   return 0;

@@ -29,7 +29,6 @@
 
 #include "ehatune/client/result.hpp"
 #include "ehatune/client/types.hpp"
-#include "ehatune/core/job.hpp"
 
 namespace ehatune::client {
 
@@ -105,10 +104,10 @@ class Client {
   [[nodiscard]] const ClientOptions& options() const;
 
   // --- jobs ------------------------------------------------------------------------------------
-  /// `POST /v1/jobs` with the normalised spec (wire::to_json): the new job (or, for a reused
-  /// Idempotency-Key, the existing one). A bad spec is an `http` 400 error naming its path.
-  Result<JobInfo> submit(const JobSpec& spec, const SubmitOptions& options = {}) const;
-  /// The same with a spec document as it is (e.g. read from a file); the server validates it.
+  /// `POST /v1/jobs` with a spec document (README.md "Job spec"; e.g. read from a file, or built
+  /// as JSON; code that links the engine writes a JobSpec with wire::to_json): the new job (or,
+  /// for a reused Idempotency-Key, the existing one). The server validates it: a bad spec is an
+  /// `http` 400 error naming its path.
   Result<JobInfo> submit(const nlohmann::json& spec, const SubmitOptions& options = {}) const;
   /// `GET /v1/jobs/{id}`.
   Result<JobInfo> get(const std::string& id) const;
@@ -133,11 +132,9 @@ class Client {
   // --- synchronous runs ------------------------------------------------------------------------
   /// `POST /v1/simulate`: one closed-loop run of the spec's controller. A simulation that fails
   /// (diverged, stroke_limit) is a value with that status, not an error.
-  Result<SimulationResult> simulate(const JobSpec& spec) const;
   Result<SimulationResult> simulate(const nlohmann::json& spec) const;
   /// `POST /v1/ziegler-nichols`: the experiment on the spec's rig (`found` false is a value).
-  Result<ZieglerNicholsResult> ziegler_nichols(const JobSpec& spec) const;
-  Result<ZieglerNicholsResult> ziegler_nichols(const nlohmann::json& spec) const;
+  Result<ZieglerNichols> ziegler_nichols(const nlohmann::json& spec) const;
 
   // --- operations ------------------------------------------------------------------------------
   /// `GET /readyz`: `{"status": "ready"}`, or an `http` 503 error while the server shuts down.

@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include "ehatune/core/job.hpp"
+#include "ehatune/wire/json_text.hpp"
 #include "ehatune/wire/spec_error.hpp"
 
 namespace ehatune::wire {
@@ -20,8 +21,8 @@ namespace ehatune::wire {
 /// then parse_job_spec. Nesting deeper than 64 levels is rejected before it is built.
 [[nodiscard]] JobSpec parse_job_spec_text(std::string_view text, const JobLimits& limits = {});
 
-/// Parses JSON text with the same depth limit and error mapping, without interpreting it.
-[[nodiscard]] nlohmann::json parse_json_text(std::string_view text);
+// parse_json_text (the same depth limit and error mapping, without interpreting the document):
+// ehatune/wire/json_text.hpp, included above.
 
 /// The normalised spec: every field, defaults filled in. parse_job_spec(to_json(s)) == s.
 [[nodiscard]] nlohmann::json to_json(const JobSpec& spec);
