@@ -6,6 +6,9 @@ target_link_libraries(ehatune_bench PRIVATE ehatune::core benchmark::benchmark e
 add_executable(ehatune_bench_store bench_store.cpp)
 target_link_libraries(ehatune_bench_store PRIVATE ehatune::server ehatune::wire
                       benchmark::benchmark benchmark::benchmark_main ehatune_warnings)
+# The paper job over 10 seeds without and with the Nelder-Mead polish: cost, evaluations, time.
+add_executable(ehatune_bench_quality bench_quality.cpp)
+target_link_libraries(ehatune_bench_quality PRIVATE ehatune::core ehatune_warnings)
 # The paper job beside pagmo2 (pso_gen + thread_bfe over the project's scalar simulation), in one
 # process. pagmo2 (libpagmo-dev) is a benchmark-only dependency: found optionally, never needed by
 # the product or the tests.

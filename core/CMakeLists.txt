@@ -11,6 +11,7 @@ add_library(ehatune_core
   src/lane_engine.cpp
   src/lane_kernel.cpp
   src/metrics.cpp
+  src/nelder_mead.cpp
   src/objective.cpp
   src/paper_experiment.cpp
   src/problem.cpp

@@ -127,6 +127,11 @@ ehatune_add_test(test_crash_resume test_crash_resume.cpp
                  LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB SINGLE_PROCESS)
 target_compile_definitions(test_crash_resume PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_crash_resume ehatune)
+# Nelder-Mead polish: analytic problems, short polished paper-rig jobs (threads, resume through
+# the JSON checkpoint), spec/result JSON, one kill -9 of the real server mid-polish (~15 s).
+ehatune_add_test(test_polish test_polish.cpp LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB)
+target_compile_definitions(test_polish PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
+add_dependencies(test_polish ehatune)
 # 200 small jobs over 20 s on two threads, all succeeded, all there after a restart (~25 s).
 ehatune_add_test(test_store_load test_store_load.cpp
                  LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB SINGLE_PROCESS)

@@ -8,6 +8,7 @@ add_library(ehatune_wire
   src/export_formats.cpp
   src/identify_json.cpp
   src/job_spec_json.cpp
+  src/polish_json.cpp
   src/result_json.cpp
   src/scenarios_json.cpp
   src/swarm_state_json.cpp

@@ -38,17 +38,25 @@ double plant_steps_per_job(const JobSpec& spec) {
     // Bracketing and bisection: about log2(Ku) + log2(1/tolerance) runs; 64 bounds it.
     return 64.0 * plant_steps_per_simulation(spec);
   }
+  // tuner.polish: at most its budget of evaluations more, each one as many runs as a swarm's.
+  const double polish = spec.tuner.polish
+                            ? static_cast<double>(spec.tuner.polish->evaluations) *
+                                  (has_scenarios(spec) ? static_cast<double>(scenario_count(spec))
+                                                       : 1.0) *
+                                  plant_steps_per_simulation(spec)
+                            : 0.0;
   if (has_scenarios(spec)) {
     // Every evaluation and the final report run each scenario; the final run the nominal too.
     const double s = static_cast<double>(scenario_count(spec));
     return (static_cast<double>(spec.tuner.pso.particles) *
                 static_cast<double>(spec.tuner.pso.iterations) * s +
             s + 1.0) *
-           plant_steps_per_simulation(spec);
+               plant_steps_per_simulation(spec) +
+           polish;
   }
   return static_cast<double>(spec.tuner.pso.particles) *
              static_cast<double>(spec.tuner.pso.iterations) * plant_steps_per_simulation(spec) +
-         plant_steps_per_simulation(spec);
+         plant_steps_per_simulation(spec) + polish;
 }
 
 ControllerParams controller_params(const JobSpec& spec) {
@@ -154,13 +162,17 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     run.cancel = control.cancel;
     run.resume = control.resume;
     run.elapsed_before = control.elapsed_before;
+    PolishPhase polish(spec.tuner.polish, run);  // marks phases, splits a resumed polish off
     PsoResult pso = swarm.run(minimised, evaluator, run);
+    polish.run(minimised, evaluator, swarm.box(), pso);  // Nelder-Mead from gbest, if asked
+    out.polish = polish.summary();
     out.stop = pso.stop;
     out.history = std::move(pso.history);
     out.evaluations = pso.state.evaluations;
     const ControllerParams params =
-        pso.state.iteration > 0 ? problem.mapping().apply(problem.base(), pso.state.gbest_position)
-                                : problem.base();
+        pso.state.iteration > 0
+            ? problem.mapping().apply(problem.base(), polish.best_position(pso))
+            : problem.base();
     out.swarm = std::move(pso.state);
     // The final run is not cancellable: a cancelled job still reports its best gains' response.
     out.best = simulate_params(spec, plant, params, std::nullopt);

@@ -132,6 +132,8 @@ void ParticleSwarm::check_compatible(const SwarmState& s) const {
           s.pbest_violations.size(), describe(n));
   require(s.gbest_position.size() == dim, "swarm state gbest size", s.gbest_position.size(),
           describe(dim));
+  require(!s.polish, "swarm state polish", "present",
+          "absent (a polish under way is split off first: PolishPhase)");
   require(s.iteration <= settings_.iterations, "swarm state iteration", s.iteration,
           "<= iterations = " + describe(settings_.iterations));
 }

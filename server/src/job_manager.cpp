@@ -419,7 +419,11 @@ struct JobManager::Impl {
       control.on_iteration = [&](const IterationReport& r, const SwarmState& swarm) {
         IterationUpdate u;
         u.entry = make_history_entry(r.iteration, wire::iteration_to_json(spec, r));
-        u.progress = JobProgress{r.iteration, spec.tuner.pso.iterations, r.evaluations};
+        // While polishing, `iterations` is the swarm's own count (its budget unless a stop rule
+        // ended it early), so iteration > iterations tells a polishing job (progress.phase).
+        u.progress = JobProgress{
+            r.iteration, swarm.polish ? swarm.polish->pso_iteration : spec.tuner.pso.iterations,
+            r.evaluations};
         u.best = JobBest{r.gbest_cost, std::string(to_string(r.gbest_status)),
                          wire::iteration_gains_to_json(spec, r.gbest_position)};
         u.elapsed_seconds =

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "ehatune/wire/identify_json.hpp"
+#include "ehatune/wire/polish_json.hpp"
 #include "json_reader.hpp"
 #include "scenarios_json.hpp"
 
@@ -422,6 +423,7 @@ TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits,
     constraints = read_constraints(*j, r.child("constraints"));
   t.recheck_tolerance = ranged(r, "recheck_tolerance", t.recheck_tolerance, Range::non_negative);
   if (const json* j = r.get("identify")) t.identify = read_identify(*j, r.child("identify"));
+  if (const json* j = r.get("polish")) t.polish = read_polish(*j, r.child("polish"), 1'000'000);
   if (const json* zn = r.get("ziegler_nichols")) {
     ObjectReader zr(*zn, r.child("ziegler_nichols"));
     t.zn_step_amplitude = zr.number("step_amplitude", t.zn_step_amplitude);
@@ -508,6 +510,20 @@ void check_consistency(const JobSpec& s, const JobLimits& limits) {
   }
   // Tuner.
   const TunerSpec& t = s.tuner;
+  if (t.polish) {
+    if (t.method == TuningMethod::ziegler_nichols) {
+      fail("invalid_value", "/tuner/polish",
+           "polishes a swarm's best: not available with method ziegler_nichols");
+    }
+    const std::size_t searched =
+        t.method == TuningMethod::identify ? t.identify.size() : t.dimensions.size();
+    if (t.polish->evaluations < searched) {
+      fail("out_of_range", "/tuner/polish/evaluations",
+           "expected at least " + std::to_string(searched) +
+               " (the initial simplex: one point per searched dimension), got " +
+               std::to_string(t.polish->evaluations));
+    }
+  }
   if (t.method == TuningMethod::pso) {
     for (const TunedDimension& d : t.dimensions) {
       const std::string at = "/tuner/bounds/" + std::string(to_string(d.parameter));
@@ -672,6 +688,7 @@ json to_json(const JobSpec& s) {
       {"constraints", constraints},
       {"recheck_tolerance", s.tuner.recheck_tolerance},
   };
+  if (s.tuner.polish) tuner["polish"] = to_json(*s.tuner.polish);
   json document{
       {"name", s.name},
       {"plant", plant},

@@ -2,6 +2,7 @@
 
 #include "ehatune/wire/identify_json.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
+#include "ehatune/wire/polish_json.hpp"
 #include "scenarios_json.hpp"
 
 #include <cmath>
@@ -84,7 +85,7 @@ json candidate_to_json(const ParameterMapping& mapping, std::span<const double> 
 }
 
 json to_json(const IterationReport& r, const ParameterMapping& mapping) {
-  return json{
+  json entry{
       {"iteration", r.iteration},
       {"evaluations", r.evaluations},
       {"gbest", candidate_to_json(mapping, r.gbest_position)},
@@ -97,6 +98,10 @@ json to_json(const IterationReport& r, const ParameterMapping& mapping) {
       {"failed", r.failed},
       {"diversity", r.diversity},
   };
+  // Jobs with a polish mark each entry's phase, and polish entries their Nelder-Mead step.
+  if (r.phase) entry["phase"] = to_string(*r.phase);
+  if (r.polish_step) entry["step"] = to_string(*r.polish_step);
+  return entry;
 }
 
 json to_json(const ZieglerNicholsResult& zn) {
@@ -151,7 +156,8 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
       {"spec", to_json(spec)},
   };
   if (o.swarm) {
-    out["iterations"] = o.swarm->iteration;
+    // The swarm's iterations (a polished swarm's state counts the polish steps too).
+    out["iterations"] = o.swarm->polish ? o.swarm->polish->pso_iteration : o.swarm->iteration;
     out["gbest_cost"] = o.swarm->gbest_cost;
     out["gbest_status"] = to_string(o.swarm->gbest_status);
   }
@@ -188,6 +194,7 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
   }
   out["warnings"] = warnings;
   if (o.ziegler_nichols) out["ziegler_nichols"] = to_json(*o.ziegler_nichols);
+  if (o.polish) out["polish"] = to_json(*o.polish);
   if (o.robust) detail::write_robust(*o.robust, out);
   if (o.identification) {
     out["identification"] = identification_to_json(*o.identification, spec.trace_points);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "ehatune/wire/polish_json.hpp"
 #include "json_reader.hpp"
 
 namespace ehatune::wire {
@@ -51,7 +52,7 @@ json to_json(const SwarmState& s) {
   for (SimStatus st : s.pbest_status) pbest_status.push_back(to_string(st));
   json rng = json::array();
   for (const Rng::State& st : s.rng) rng.push_back(json(st));
-  return json{
+  json out{
       {"iteration", s.iteration},
       {"evaluations", s.evaluations},
       {"dimension", s.dimension},
@@ -70,6 +71,8 @@ json to_json(const SwarmState& s) {
       {"stall_reference_cost", cost_to_json(s.stall_reference_cost)},
       {"stall_reference_violation", s.stall_reference_violation},
   };
+  if (s.polish) out["polish"] = to_json(*s.polish);  // a polish under way (absent otherwise)
+  return out;
 }
 
 SwarmState swarm_state_from_json(const json& document) {
@@ -139,6 +142,8 @@ SwarmState swarm_state_from_json(const json& document) {
   if (!(s.stall_reference_violation >= 0.0)) {
     fail("out_of_range", r.child("stall_reference_violation"), "expected a violation >= 0");
   }
+  // Checkpoints taken before (or without) a polish have no "polish" object.
+  if (const json* p = r.get("polish")) s.polish = polish_state_from_json(*p, r.child("polish"));
   r.finish();
   return s;
 }

@@ -13,6 +13,7 @@
 #include "ehatune/core/cancel_token.hpp"
 #include "ehatune/core/controller.hpp"
 #include "ehatune/core/identification.hpp"
+#include "ehatune/core/nelder_mead.hpp"
 #include "ehatune/core/objective.hpp"
 #include "ehatune/core/pso.hpp"
 #include "ehatune/core/reference.hpp"
@@ -59,6 +60,8 @@ struct TunerSpec {
   double recheck_tolerance = 1e-3;
   /// Method identify: the fitted rig parameters and their boxes (identification.hpp).
   std::vector<IdentifiedDimension> identify;
+  /// Nelder-Mead polish of gbest after the swarm (nelder_mead.hpp); absent: none.
+  std::optional<NelderMeadSettings> polish;
 };
 
 /// Everything a job needs. Value-initialised, it is the paper scenario (docs/model.md): step of
@@ -153,6 +156,8 @@ struct TuningOutcome {
   std::optional<IdentificationOutcome> identification;
   /// A job with scenarios: the final gains on each, and their aggregate (what PSO minimised).
   std::optional<RobustOutcome> robust;
+  /// A job with tuner.polish whose polish ran: its budget, use, costs and stop.
+  std::optional<PolishSummary> polish;
   std::size_t evaluations = 0;
   double elapsed_seconds = 0.0;  ///< wall time of the tuning, `elapsed_before` included
 };

@@ -18,6 +18,7 @@
 
 #include "ehatune/core/batch_evaluator.hpp"
 #include "ehatune/core/cancel_token.hpp"
+#include "ehatune/core/polish_state.hpp"
 #include "ehatune/core/problem.hpp"
 #include "ehatune/core/rng.hpp"
 
@@ -85,6 +86,11 @@ struct SwarmState {
   std::size_t last_improvement = 0;  ///< iteration at which the stall rule last saw progress
   double stall_reference_cost = 0.0;
   double stall_reference_violation = 0.0;  ///< gbest violation when the stall rule saw progress
+  /// Set once a job's polish (nelder_mead.hpp) has done a step. Then `iteration` and
+  /// `evaluations` count the whole job's history entries and candidates (PSO plus polish), as a
+  /// checkpoint's reader expects, and `polish->pso_iteration`/`pso_evaluations` the swarm's own;
+  /// the swarm itself never reads or writes this (PolishPhase splits it off before a resume).
+  std::optional<PolishState> polish;
 
   [[nodiscard]] std::size_t particles() const { return rng.size(); }
 };
@@ -103,6 +109,9 @@ struct IterationReport {
   std::size_t failed = 0;       ///< evaluations of this iteration whose simulation failed
   double diversity = 0.0;       ///< mean distance to the centroid, in box-normalised coordinates
   std::size_t plant_steps = 0;  ///< RK4 steps this iteration's evaluations took
+  /// Set on every report of a job with a polish (absent otherwise): which phase it comes from.
+  std::optional<TuningPhase> phase;
+  std::optional<PolishStep> polish_step;  ///< polish reports: what the Nelder-Mead step did
 };
 
 enum class StopReason { iterations, stalled, time_budget, cancelled };
