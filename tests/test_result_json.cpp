@@ -732,4 +732,61 @@ TEST(EnumNames, EveryCoreNameIsTheTables) {
   EXPECT_FALSE(ehatune::wire::sim_status_named("melted").has_value());
 }
 
+TEST(ResultDocuments, RealRobustAndIdentificationResultsReadBack) {
+  ehatune::TuningControl control;
+  control.threads = 1;
+  // Robust: two listed scenarios and one drawn, the worst of them, a constraint.
+  const ehatune::JobSpec robust = ehatune::wire::parse_job_spec(json::parse(R"({
+      "simulation": {"duration": 0.02, "trace_points": 10},
+      "scenarios": [{"M": 40}, {"M": 80, "beta": 5e8}],
+      "uncertainty": {"M": [40, 80], "samples": 1},
+      "objective": {"aggregate": "worst"},
+      "tuner": {"particles": 3, "iterations": 2, "constraints": {"rmse": {"max": 1}}}})"));
+  const ehatune::TuningOutcome r_out = ehatune::run_tuning(robust, control);
+  const doc::TuningResult r = doc::tuning_result_from_json(ehatune::wire::to_json(r_out, robust));
+  ASSERT_TRUE(r.aggregate.has_value());
+  EXPECT_EQ(r.aggregate->method, doc::AggregateMethod::worst);
+  EXPECT_EQ(r.aggregate->count, 3U);
+  EXPECT_EQ(r.aggregate->cost, r.cost);
+  ASSERT_EQ(r.scenarios.size(), 3U);
+  EXPECT_EQ(r.scenarios[0].source, doc::ScenarioSource::list);
+  EXPECT_EQ(r.scenarios[0].plant, json({{"M", 40}}));
+  EXPECT_EQ(r.scenarios[2].source, doc::ScenarioSource::uncertainty);
+  double worst = 0.0;
+  for (const doc::ScenarioResult& sc : r.scenarios) {
+    worst = std::max(worst, sc.cost);
+    EXPECT_EQ(sc.feasible, true);
+    ASSERT_EQ(sc.constraints.size(), 1U);
+    EXPECT_EQ(sc.constraints[0].metric, "rmse");
+    EXPECT_EQ(sc.constraints[0].value, sc.metrics.rmse);
+  }
+  EXPECT_EQ(worst, r.cost);
+  EXPECT_EQ(r.feasible, true);
+
+  // Identification of M from a run of the rig itself (open loop: the command it applied).
+  const ehatune::JobSpec run = ehatune::wire::parse_job_spec(
+      json::parse(R"({"simulation": {"duration": 0.02}})"));
+  const ehatune::SimulationOutcome sim = ehatune::run_simulation(run);
+  const json trace = ehatune::wire::trace_to_json(sim.result.trace);
+  json spec = json::parse(R"({"simulation": {"duration": 0.02},
+      "tuner": {"method": "identify", "identify": {"M": [30, 80]},
+                "particles": 3, "iterations": 2}})");
+  spec["data"] = {{"t", trace["t"]}, {"u", trace["u"]}, {"x_p", trace["x_p"]}};
+  const ehatune::JobSpec identify = ehatune::wire::parse_job_spec(spec);
+  const ehatune::TuningOutcome i_out = ehatune::run_tuning(identify, control);
+  const doc::TuningResult i = doc::tuning_result_from_json(ehatune::wire::to_json(i_out, identify));
+  EXPECT_EQ(i.method, "identify");
+  ASSERT_TRUE(i.identification.has_value());
+  EXPECT_EQ(i.identification->mode, doc::IdentificationMode::open_loop);
+  EXPECT_EQ(i.identification->samples, trace["t"].size());
+  ASSERT_EQ(i.identification->parameters.size(), 1U);
+  EXPECT_EQ(i.identification->parameters[0].name, "M");
+  EXPECT_GE(i.identification->parameters[0].value, 30.0);
+  EXPECT_LE(i.identification->parameters[0].value, 80.0);
+  EXPECT_EQ(i.identification->fit_rmse, i.cost);
+  EXPECT_EQ(i.identification->residual.size(), i.identification->t.size());
+  ASSERT_TRUE(i.plant.is_object());
+  EXPECT_EQ(i.plant.at("M"), i.identification->parameters[0].value);
+}
+
 }  // namespace
