@@ -6,10 +6,13 @@
 # scenario, 1000 iterations), and once both run, drives 64 keep-alive connections (wrk, 2 threads) polling
 # GET /v1/jobs/{id} for DURATION seconds, then GET /v1/jobs/{id}/history?since=N. Prints p50, p99
 # and requests/s of each, and whether the jobs kept running meanwhile. Goals on 2 cores: p99 at
-# most 5 ms and at least 5,000 requests/s.
+# most 5 ms and at least 5,000 requests/s. Exits 1 when a request failed (a non-2xx answer or a
+# socket error), when the jobs did not run, or when a figure could not be read; the figures are
+# printed either way, with the load average (other work on the machine shows in them).
 #
 # Needs wrk (Debian: `apt-get install wrk`), curl and python3. Environment: DURATION (10),
-# CONNECTIONS (64). Not part of the test suite: its figures depend on the machine.
+# CONNECTIONS (64), SERVE_FLAGS (extra `ehatune serve` flags, e.g. "--worker-nice idle"). Not part
+# of the test suite: its figures depend on the machine.
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -33,7 +36,8 @@ cleanup() {
 }
 trap cleanup EXIT
 
-"$bin" serve --host 127.0.0.1 --port 0 --db "$dir/ehatune.db" --checkpoint-every 1 \
+# shellcheck disable=SC2086 # SERVE_FLAGS is a list of flags
+"$bin" serve --host 127.0.0.1 --port 0 --db "$dir/ehatune.db" --checkpoint-every 1 ${SERVE_FLAGS:-} \
   > "$dir/serve.out" 2> "$dir/serve.log" &
 pid=$!
 port=""
@@ -80,29 +84,50 @@ percentile() {  # percentile 50|99 < wrk output
     printf "%.3f", v }'
 }
 
+failed=0
 run() {  # run LABEL PATH
   local out
-  out="$(wrk -t2 -c"$connections" -d"${duration}s" --latency "$base$2")"
+  if ! out="$(wrk -t2 -c"$connections" -d"${duration}s" --latency "$base$2")"; then
+    echo "load_polling.sh: wrk failed on $2" >&2
+    failed=1
+    return
+  fi
   local p50 p99 rps errors
   p50="$(percentile 50 <<< "$out")"
   p99="$(percentile 99 <<< "$out")"
   rps="$(awk '$1 == "Requests/sec:" { printf "%.0f", $2 }' <<< "$out")"
   errors="$(awk '/Non-2xx|Socket errors/' <<< "$out")"
-  printf '%-34s p50 %7s ms   p99 %7s ms   %8s requests/s\n' "$1" "$p50" "$p99" "$rps"
-  [ -z "$errors" ] || echo "  $errors"
+  printf '%-34s p50 %7s ms   p99 %7s ms   %8s requests/s\n' "$1" "${p50:-?}" "${p99:-?}" "${rps:-?}"
+  if [ -n "$errors" ]; then
+    echo "  FAILED: $errors" >&2
+    failed=1
+  fi
+  if [ -z "$p50" ] || [ -z "$p99" ] || [ -z "$rps" ]; then
+    echo "  FAILED: could not read the figures of wrk's output:" >&2
+    echo "$out" >&2
+    failed=1
+  fi
 }
 
 echo "ehatune serve on the file store (checkpoint every iteration), two paper jobs running;"
-echo "wrk: 2 threads, $connections keep-alive connections, ${duration} s each, $(nproc) cores"
+echo "wrk: 2 threads, $connections keep-alive connections, ${duration} s each, $(nproc) cores;"
+echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)${SERVE_FLAGS:+; serve flags: $SERVE_FLAGS}"
 before="$(curl -sf "$base/v1/jobs/$id" | json_field '["progress"]["iteration"]')"
 run "GET /v1/jobs/{id}" "/v1/jobs/$id"
 # A poller asks for what came since it last looked: N is a few iterations back when it starts.
 since="$(curl -sf "$base/v1/jobs/$id" | json_field '["progress"]["iteration"]')"
 since=$((since - 2))
 run "GET /v1/jobs/{id}/history?since=N" "/v1/jobs/$id/history?since=$since"
+entries="$(curl -sf "$base/v1/jobs/$id/history?since=$since" | json_field '["history"].__len__()')"
 for j in "${ids[@]}"; do
   doc="$(curl -sf "$base/v1/jobs/$j")"
-  echo "$j: $(json_field '["status"]' <<< "$doc"), iteration $(json_field '["progress"]["iteration"]' <<< "$doc") of $(json_field '["progress"]["iterations"]' <<< "$doc")"
+  status="$(json_field '["status"]' <<< "$doc")"
+  echo "$j: $status, iteration $(json_field '["progress"]["iteration"]' <<< "$doc") of $(json_field '["progress"]["iterations"]' <<< "$doc")"
+  if [ "$status" != running ]; then
+    echo "  FAILED: $j is no longer running (its figures are not under load)" >&2
+    failed=1
+  fi
 done
-echo "(the first job was at iteration $before when the load started, N = $since; load average"
-echo " $(cut -d' ' -f1-3 /proc/loadavg))"
+echo "(the first job was at iteration $before when the load started, N = $since, $entries entries"
+echo " after N at the end; load average $(cut -d' ' -f1-3 /proc/loadavg))"
+exit "$failed"

@@ -9,6 +9,7 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sched.h>
 #include <sys/resource.h>
 
 #include <atomic>
@@ -427,6 +428,122 @@ TEST(HttpFront, ReadsAnswerWhileASubmissionIsStuckInTheStore) {
   EXPECT_EQ(stuck.wait_for(0s), std::future_status::timeout) << "the submission did not wait";
   store->release();
   EXPECT_EQ(stuck.get(), 201);
+}
+
+/// Checks the history pages of a finished job against its result's history (what `ehatune
+/// tune` prints for the same spec): every page is the canonical serialisation of its document
+/// (the spliced entry texts are byte for byte what serialising the parsed entries gives), and
+/// `since=N` pages and the event stream carry exactly the entries after N.
+void expect_history_pages_match(httplib::Client& c, int port, const std::string& id,
+                                const json& expected_history) {
+  const std::size_t n = expected_history.size();
+  ASSERT_GT(n, 2u);
+  for (std::size_t since = 0; since <= n; ++since) {
+    const auto r = c.Get("/v1/jobs/" + id + "/history?since=" + std::to_string(since));
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+    const json doc = json::parse(r->body);
+    EXPECT_EQ(r->body, doc.dump()) << "since=" << since;
+    EXPECT_EQ(doc.at("since"), since);
+    EXPECT_EQ(doc.at("next_since"), since < n ? n : since);
+    EXPECT_EQ(doc.at("id"), id);
+    ASSERT_EQ(doc.at("history").size(), n - since) << "since=" << since;
+    for (std::size_t i = since; i < n; ++i) {
+      EXPECT_EQ(doc.at("history")[i - since].dump(), expected_history[i].dump())
+          << "since=" << since << ", entry " << i;
+    }
+  }
+  // The event stream: one `iteration` event per entry after N, its data the entry's text.
+  const std::size_t since = n / 2;
+  Raw follower(port);
+  follower.send("GET /v1/jobs/" + id + "/events?since=" + std::to_string(since) +
+                " HTTP/1.1\r\nHost: t\r\n\r\n");
+  ASSERT_TRUE(follower.read_until("event: end")) << follower.data();
+  std::string expected_events;
+  for (std::size_t i = since; i < n; ++i) {
+    expected_events += "id: " + std::to_string(i + 1) +
+                       "\nevent: iteration\ndata: " + expected_history[i].dump() + "\n\n";
+  }
+  EXPECT_NE(follower.data().find(expected_events), std::string::npos) << follower.data();
+}
+
+TEST(HttpFront, HistoryPagesSpliceTheRecordedEntriesByteForByte) {
+  TempDir dir;
+  server::SqliteStoreOptions db;
+  db.path = dir.file("jobs.db");
+  const json spec = small_spec(2, 6, 0.01);
+  TestServer server(test_config(),
+                    server::ServiceOptions{nullptr, server::open_sqlite_job_store(db), {}});
+  httplib::Client c = server.client();
+  const std::string id = submit(c, spec);
+  ASSERT_EQ(wait_until_finished(c, id).at("status"), "succeeded");
+  json expected = reference_result(wire::parse_job_spec(spec));
+  const json result = get_json(c, "/v1/jobs/" + id + "/result");
+  EXPECT_EQ(result.at("history"), expected.at("history"));
+  expect_history_pages_match(c, server.port(), id, expected.at("history"));
+  // The result is the stored text, sent unchanged: the canonical serialisation of its document.
+  const auto r = c.Get("/v1/jobs/" + id + "/result");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->body, json::parse(r->body).dump());
+  // The job document, made once per version of the job, with its clock fields filled in.
+  const auto j = c.Get("/v1/jobs/" + id);
+  ASSERT_TRUE(j);
+  EXPECT_EQ(j->body, json::parse(j->body).dump());
+}
+
+TEST(HttpFront, HistoryPagesAfterARestartResumedTheJobFromTheFileStore) {
+  TempDir dir;
+  server::SqliteStoreOptions db;
+  db.path = dir.file("jobs.db");
+  const json spec = small_spec(2, 8, 0.01);
+  std::string id;
+  {
+    // The first service's job stops after its third iteration until the shutdown asks it to
+    // stop: it stays running in the store, resumable from that iteration's checkpoint.
+    server::TuningRunner held = [](const JobSpec& s, const TuningControl& control) {
+      TuningControl c = control;
+      c.on_iteration = [control](const IterationReport& r, const SwarmState& swarm) {
+        control.on_iteration(r, swarm);
+        const auto deadline = Clock::now() + 30s;
+        while (r.iteration == 3 && !control.cancel.cancelled() && Clock::now() < deadline) {
+          std::this_thread::sleep_for(1ms);
+        }
+      };
+      return run_tuning(s, c);
+    };
+    TestServer first(test_config(),
+                     server::ServiceOptions{nullptr, server::open_sqlite_job_store(db), held});
+    httplib::Client c = first.client();
+    id = submit(c, spec);
+    const json job = wait_for_job(c, id, [](const json& j) {
+      return is_finished(j) || j.at("progress").at("iteration").get<std::size_t>() >= 3;
+    });
+    ASSERT_EQ(job.at("status"), "running") << job.dump();
+  }  // a graceful shutdown: the job stays running, resumable from its last checkpoint
+  TestServer second(test_config(),
+                    server::ServiceOptions{nullptr, server::open_sqlite_job_store(db), {}});
+  EXPECT_EQ(second.service().jobs().recovery().resumed, 1u);
+  httplib::Client c = second.client();
+  ASSERT_EQ(wait_until_finished(c, id).at("status"), "succeeded");
+  const json expected = reference_result(wire::parse_job_spec(spec));
+  expect_history_pages_match(c, second.port(), id, expected.at("history"));
+}
+
+TEST(HttpFront, WorkerNiceIdleRunsTheJobRunnersSchedIdle) {
+  server::ServerConfig config = test_config();
+  server::apply_setting(config, "worker-nice", "idle", "test");
+  EXPECT_TRUE(config.worker_idle);
+  EXPECT_EQ(server::setting_value(config, "worker-nice"), "idle");
+  std::atomic<int> policy{-1};
+  server::TuningRunner runner = [&](const JobSpec& spec, const TuningControl& control) {
+    policy = ::sched_getscheduler(0);  // on the runner thread
+    return run_tuning(spec, control);
+  };
+  TestServer server(config, server::ServiceOptions{nullptr, nullptr, runner});
+  httplib::Client c = server.client();
+  const std::string id = submit(c, small_spec(2, 2, 0.01));
+  EXPECT_EQ(wait_until_finished(c, id).at("status"), "succeeded");
+  EXPECT_EQ(policy.load(), SCHED_IDLE);
 }
 
 TEST(HttpFront, SigtermEndsAnOpenEventStreamWithAStoppingEventAndExits) {

@@ -153,7 +153,10 @@ void apply_setting(ServerConfig& config, std::string_view name, std::string_view
     if (value.empty()) throw std::invalid_argument(std::string(source) + ": empty path");
     (name == "tls-cert" ? config.tls_cert : config.tls_key) = std::string(value);
   } else if (name == "worker-nice") {
-    config.worker_nice = static_cast<int>(parse_unsigned(value, 19, source));
+    config.worker_idle = value == "idle";
+    if (!config.worker_idle) {
+      config.worker_nice = static_cast<int>(parse_unsigned(value, 19, source));
+    }
   } else if (name == "lease-seconds") {
     config.lease_seconds = parse_seconds(value, source);
     if (config.lease_seconds < 0.3 || config.lease_seconds > 3600.0) {
@@ -224,7 +227,9 @@ std::string setting_value(const ServerConfig& config, std::string_view name) {
   if (name == "io-timeout") return nlohmann::json(config.io_timeout).dump();
   if (name == "tls-cert") return config.tls_cert;
   if (name == "tls-key") return config.tls_key;
-  if (name == "worker-nice") return std::to_string(config.worker_nice);
+  if (name == "worker-nice") {
+    return config.worker_idle ? std::string("idle") : std::to_string(config.worker_nice);
+  }
   if (name == "lease-seconds") return nlohmann::json(config.lease_seconds).dump();
   if (name == "replica-id") return config.replica_id;
   if (name == "db-password") return config.db_password.empty() ? "" : "(hidden)";  // never shown

@@ -14,6 +14,8 @@
 #include <cerrno>
 #include <optional>
 #include <stdexcept>
+#include <string>
+#include <string_view>
 
 #include "api_error.hpp"
 
@@ -57,17 +59,25 @@ void address_of(int fd, bool peer, std::string& ip, int& port) {
 }
 
 /// One connection, plain or TLS, with a read buffer (cpp-httplib reads request lines a byte at
-/// a time). Reads wait in poll() on the socket and on the server's wake-up descriptor.
+/// a time). Reads wait in poll() on the socket and on the server's wake-up descriptor, only
+/// when a read finds nothing there yet. An answer's header block is held back and sent with
+/// the first body bytes (one segment per small answer instead of two); anything held is sent
+/// before the next read, when an event stream asks whether the peer still reads, and at the end
+/// of each request. The peer's and the local address are looked up once per connection.
 class ConnectionStream final : public httplib::Stream {
  public:
   ConnectionStream(int fd, SSL* ssl, int wake_fd, milliseconds io_timeout)
-      : fd_(fd), ssl_(ssl), wake_fd_(wake_fd), io_timeout_(io_timeout) {}
+      : fd_(fd), ssl_(ssl), wake_fd_(wake_fd), io_timeout_(io_timeout) {
+    address_of(fd_, true, remote_ip_, remote_port_);
+    address_of(fd_, false, local_ip_, local_port_);
+  }
 
   bool is_readable() const override { return buffered() || wait_readable(io_timeout_); }
 
   /// The peer still reads: writable within io_timeout and not hung up (an event stream asks
   /// this between events to notice a follower that left).
   bool is_writable() const override {
+    if (!const_cast<ConnectionStream*>(this)->flush()) return false;
     pollfd p{fd_, POLLOUT, 0};
     if (::poll(&p, 1, to_poll_ms(io_timeout_)) <= 0) return false;
     if ((p.revents & (POLLERR | POLLHUP)) != 0) return false;
@@ -83,9 +93,19 @@ class ConnectionStream final : public httplib::Stream {
       off_ += n;
       return static_cast<ssize_t>(n);
     }
-    if (!buffered() && !wait_readable(io_timeout_)) return -1;
-    const ssize_t n = ssl_ ? SSL_read(ssl_, buffer_.data(), static_cast<int>(buffer_.size()))
-                           : ::recv(fd_, buffer_.data(), buffer_.size(), 0);
+    if (!flush()) return -1;  // e.g. a 100 Continue the peer waits for before it sends
+    ssize_t n = 0;
+    if (ssl_) {
+      if (!buffered() && !wait_readable(io_timeout_)) return -1;
+      n = SSL_read(ssl_, buffer_.data(), static_cast<int>(buffer_.size()));
+    } else {
+      // What is there already needs no poll() (a keep-alive request that just arrived).
+      n = ::recv(fd_, buffer_.data(), buffer_.size(), MSG_DONTWAIT);
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) {
+        if (!wait_readable(io_timeout_)) return -1;
+        n = ::recv(fd_, buffer_.data(), buffer_.size(), 0);
+      }
+    }
     if (n <= 0) return -1;
     got_bytes_ = true;
     off_ = 0;
@@ -96,26 +116,53 @@ class ConnectionStream final : public httplib::Stream {
   ssize_t write(const char* ptr, size_t size) override {
     // Headers that came too slowly are answered 408 (answer_timeout), not with cpp-httplib's 400.
     if (timed_out_) return -1;
+    const std::string_view data(ptr, size);
+    if (held_.empty() && size <= kHoldLimit && data.ends_with("\r\n\r\n")) {
+      held_.assign(data);  // a header block: sent with what follows
+      wrote_ = true;
+      return static_cast<ssize_t>(size);
+    }
+    if (!held_.empty()) {
+      held_.append(data);
+      const bool ok = flush();
+      return ok ? static_cast<ssize_t>(size) : -1;
+    }
     return write_all(ptr, size);
+  }
+
+  /// Sends what write() held back; false when the connection cannot take it.
+  bool flush() {
+    if (held_.empty()) return true;
+    const ssize_t n = write_all(held_.data(), held_.size());
+    held_.clear();
+    return n >= 0;
   }
 
   /// The 408 answer of a request whose headers did not arrive in time.
   void answer_timeout(const std::string& answer) { write_all(answer.data(), answer.size()); }
 
+  /// Sends all of it, waiting (poll, up to io_timeout at a time) only while the socket's send
+  /// buffer is full.
   ssize_t write_all(const char* ptr, size_t size) {
     std::size_t sent = 0;
+    bool wait = ssl_ != nullptr;  // a plain socket tries first, and polls only when it is full
     while (sent < size) {
-      pollfd p{fd_, POLLOUT, 0};
-      if (::poll(&p, 1, to_poll_ms(io_timeout_)) <= 0 || (p.revents & (POLLERR | POLLHUP))) {
-        return -1;
+      if (wait) {
+        pollfd p{fd_, POLLOUT, 0};
+        if (::poll(&p, 1, to_poll_ms(io_timeout_)) <= 0 || (p.revents & (POLLERR | POLLHUP))) {
+          return -1;
+        }
       }
       ssize_t n = 0;
       if (ssl_) {
         n = SSL_write(ssl_, ptr + sent,
                       static_cast<int>(std::min<std::size_t>(size - sent, 1 << 20)));
       } else {
-        n = ::send(fd_, ptr + sent, size - sent, MSG_NOSIGNAL);
-        if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
+        n = ::send(fd_, ptr + sent, size - sent, MSG_NOSIGNAL | MSG_DONTWAIT);
+        if (n < 0 && (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK)) {
+          wait = true;
+          continue;
+        }
       }
       if (n <= 0) return -1;
       sent += static_cast<std::size_t>(n);
@@ -125,10 +172,12 @@ class ConnectionStream final : public httplib::Stream {
   }
 
   void get_remote_ip_and_port(std::string& ip, int& port) const override {
-    address_of(fd_, true, ip, port);
+    ip = remote_ip_;
+    port = remote_port_;
   }
   void get_local_ip_and_port(std::string& ip, int& port) const override {
-    address_of(fd_, false, ip, port);
+    ip = local_ip_;
+    port = local_port_;
   }
   socket_t socket() const override { return fd_; }
 
@@ -185,10 +234,16 @@ class ConnectionStream final : public httplib::Stream {
     }
   }
 
+  /// A header block longer than this is sent at once.
+  static constexpr std::size_t kHoldLimit = 8192;
+
   int fd_;
   SSL* ssl_;
   int wake_fd_;
   milliseconds io_timeout_;
+  std::string remote_ip_, local_ip_;
+  int remote_port_ = 0, local_port_ = 0;
+  std::string held_;  ///< a header block write() has not sent yet
   // Not zeroed: only what a read wrote is used, and pages no read touched cost no memory.
   std::array<char, 16384> buffer_;
   std::size_t off_ = 0;
@@ -393,6 +448,7 @@ bool FrontServer::process_and_close_socket(socket_t sock) {
       bool closed = false;
       ok = process_request(stream, left == 1, closed,
                            [&stream](httplib::Request&) { stream.end_headers(); });
+      if (!stream.flush()) ok = false;
       if (stream.header_timed_out()) {
         ++header_timeouts_;
         if (stream.got_bytes()) {

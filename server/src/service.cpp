@@ -94,6 +94,7 @@ detail::FrontLimits front_limits(const ServerConfig& c) {
 ManagerOptions manager_options(const ServerConfig& c, TuningRunner runner) {
   ManagerOptions o{c.threads, c.max_running_jobs, c.queue_limit, std::move(runner)};
   o.worker_nice = c.worker_nice;
+  o.worker_idle = c.worker_idle;
   return o;
 }
 

@@ -53,6 +53,10 @@ struct ServerConfig {
   /// Nice increment of the job runners and their oneTBB workers (0..19), so that HTTP requests
   /// never queue behind simulations on a busy machine; 0 leaves them at the service's priority.
   int worker_nice = 10;
+  /// Setting `worker-nice idle`: the runners and their workers run SCHED_IDLE instead, only
+  /// when a CPU has nothing else to run (a waking HTTP thread preempts them at once). On a
+  /// machine busy with other work the jobs then crawl.
+  bool worker_idle = false;
 
   // Bearer-token authentication of the /v1 routes (auth.hpp).
   std::string auth_tokens_file;          ///< one token per line; empty: no authentication

@@ -65,6 +65,9 @@ struct ManagerOptions {
   /// Nice increment of the runner threads (and so of the oneTBB workers they start), so that
   /// the HTTP threads never queue behind simulations; 0: the process's own priority.
   int worker_nice = 0;
+  /// SCHED_IDLE for the runner threads (and the oneTBB workers they start, which inherit it):
+  /// they run only when a CPU has nothing else to do; worker_nice is then moot.
+  bool worker_idle = false;
 };
 
 /// Why a submission was refused.
