@@ -74,7 +74,7 @@ OptionSpec serve_setting(const std::string& name) {
       {"io-timeout", {"S", "a stalled body read or write closes after S (10)"}},
       {"tls-cert", {"FILE", "PEM certificate chain: serve HTTPS only"}},
       {"tls-key", {"FILE", "PEM private key of --tls-cert"}},
-      {"worker-nice", {"N", "nice value of the tuning threads (10)"}},
+      {"worker-nice", {"N", "nice value of the tuning threads (10), or idle (SCHED_IDLE)"}},
   };
   const auto it = help.find(name);
   // A setting the server adds later than this table still gets its flag, with a generic line.

@@ -1,6 +1,7 @@
 #include "ehatune/server/job_manager.hpp"
 
 #include <oneapi/tbb/global_control.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -55,10 +56,12 @@ struct JobManager::Impl {
   std::unique_ptr<HealthTrackingStore> store;
   std::unique_ptr<tbb::global_control> pool_limit;
 
-  // Queue, running set, acceptance; also serialises submissions (idempotency checks). Lock order:
-  // this mutex, then the store's. Writers hold it across store writes (and their fsync); readers
-  // never take it: they read `view` (below) or the store's read path.
+  // Queue, running set, acceptance. Lock order: submit_mutex, this mutex, then the store's.
+  // A submission's insert runs outside it; the runners' and cancellations' writes still run
+  // under it. Readers never take it: they read `view` (below), the summary cache or the store's
+  // read path (its own connections).
   mutable std::mutex mutex;
+  std::mutex submit_mutex;  ///< serialises submissions, across their store insert (see submit)
   std::condition_variable work_ready;
   std::deque<QueuedJob> queue;
   std::deque<QueuedJob> parked;  ///< interrupted by a refused write (see Store outages)
@@ -185,7 +188,12 @@ struct JobManager::Impl {
   }
 
   void runner_loop() {
-    if (options.worker_nice > 0) {
+    if (options.worker_idle) {
+      // The oneTBB workers this thread's jobs start inherit the policy (as they do the nice
+      // value): threads are created with the creating thread's scheduling attributes.
+      const sched_param none{};
+      sched_setscheduler(0, SCHED_IDLE, &none);
+    } else if (options.worker_nice > 0) {
       // Below the HTTP threads; the oneTBB workers this thread's jobs start inherit it.
       setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), options.worker_nice);
     }
@@ -565,47 +573,66 @@ JobManager::~JobManager() {
 SubmitResult JobManager::submit(const JobSpec& spec, const std::string& idempotency_key) {
   nlohmann::json normalised = wire::to_json(spec);
   std::string fingerprint = normalised.dump();
-  SubmitResult out;
+  const auto conflict = [&](const std::string& other) {
+    return SubmitRejected(SubmitRejected::Reason::idempotency_conflict,
+                          "Idempotency-Key \"" + idempotency_key + "\" was used for " + other +
+                              " with a different spec");
+  };
+  // Submissions are serialised among themselves (idempotency keys, the queue limit) by a lock of
+  // their own, held across the store's insert and its fsync; the manager's lock is taken only
+  // around the queue, so runners and cancellations never wait for a submission's disk write.
+  const std::lock_guard submitting(impl_->submit_mutex);
+  if (!idempotency_key.empty()) {
+    if (auto existing = impl_->store->find_by_idempotency_key(idempotency_key)) {
+      if (existing->fingerprint != fingerprint) throw conflict(existing->id);
+      return SubmitResult{std::move(*existing), false};
+    }
+  }
+  const std::size_t shared_queued = impl_->shared ? impl_->shared->queued_count() : 0;
   {
     const std::lock_guard lock(impl_->mutex);
-    if (!idempotency_key.empty()) {
-      if (auto existing = impl_->store->find_by_idempotency_key(idempotency_key)) {
-        if (existing->fingerprint != fingerprint) {
-          throw SubmitRejected(SubmitRejected::Reason::idempotency_conflict,
-                               "Idempotency-Key \"" + idempotency_key + "\" was used for " +
-                                   existing->id + " with a different spec");
-        }
-        return SubmitResult{std::move(*existing), false};
-      }
-    }
     if (!impl_->accepting) {
       throw SubmitRejected(SubmitRejected::Reason::shutting_down,
                            "the service is shutting down and accepts no new jobs");
     }
-    if ((impl_->shared ? impl_->shared->queued_count() : impl_->queue.size()) >=
-        impl_->options.queue_limit) {
+    if ((impl_->shared ? shared_queued : impl_->queue.size()) >= impl_->options.queue_limit) {
       throw SubmitRejected(SubmitRejected::Reason::queue_full,
                            "the queue is full (" + std::to_string(impl_->options.queue_limit) +
                                " jobs waiting); retry later");
     }
-    NewJob job{spec.name, normalised, iteration_budget(spec), idempotency_key, fingerprint, now()};
-    try {
-      out.job = impl_->store->insert(job);
-    } catch (const IdempotencyKeyTaken& e) {  // another replica stored the key a moment ago
-      if (e.existing().fingerprint != fingerprint) {
-        throw SubmitRejected(SubmitRejected::Reason::idempotency_conflict,
-                             "Idempotency-Key \"" + idempotency_key + "\" was used for " +
-                                 e.existing().id + " with a different spec");
-      }
-      return SubmitResult{e.existing(), false};
-    }
-    out.created = true;
+  }
+  SubmitResult out;
+  NewJob job{spec.name, normalised, iteration_budget(spec), idempotency_key, fingerprint, now()};
+  try {
+    out.job = impl_->store->insert(job);
+  } catch (const IdempotencyKeyTaken& e) {  // another replica stored the key a moment ago
+    if (e.existing().fingerprint != fingerprint) throw conflict(e.existing().id);
+    return SubmitResult{e.existing(), false};
+  }
+  out.created = true;
+  bool shut_down = false;
+  {
+    const std::lock_guard lock(impl_->mutex);
     if (impl_->shared) {
       ++impl_->claim_hint;  // the runners claim it from the store
-    } else {
+    } else if (impl_->accepting) {
       impl_->queue.push_back(QueuedJob{out.job.id, spec, std::move(normalised), {}, {}, false});
+    } else {
+      // The shutdown began during the insert: a durable store keeps the job queued for the
+      // next start; an in-memory one cancels it, as the shutdown did the other queued jobs.
+      shut_down = !impl_->store->durable();
     }
     impl_->publish();
+  }
+  if (shut_down) {
+    JobOutcome cancelled;
+    cancelled.status = JobStatus::cancelled;
+    cancelled.stop_reason = std::string(to_string(StopReason::cancelled));
+    cancelled.finished_at = now();
+    impl_->store->finish(out.job.id, cancelled);
+    impl_->bump(out.job.id);
+    throw SubmitRejected(SubmitRejected::Reason::shutting_down,
+                         "the service is shutting down and accepts no new jobs");
   }
   impl_->work_ready.notify_one();
   impl_->bump(out.job.id);
