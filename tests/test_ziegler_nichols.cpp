@@ -1,11 +1,14 @@
 // Closed-loop Ziegler-Nichols (MODEL.md "Ziegler-Nichols"): the ultimate gain and period on an
-// analytic plant and on the reference rig, the table rows, and the oscillation estimator.
+// analytic plant and on the reference rig, the table rows, and the oscillation estimator; on a
+// heavy rig, the watch that extends until the envelope's log-slope is resolved to 0.01/s
+// (MODEL.md "Ziegler-Nichols: how long to watch") against a long reference run.
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <vector>
@@ -57,8 +60,16 @@ TEST(ZieglerNichols, ReferenceRigLandsOnPaperTableI) {
   const ZieglerNicholsResult r =
       ehatune::ziegler_nichols(ehatune::EhaPlant(ehatune::RigParams{}), ZieglerNicholsSettings{});
   ASSERT_TRUE(r.found) << r.message;
-  std::printf("measured: rig Ku %.6g, Tu %.6g s; PID kp %.6g ti %.6g td %.6g\n", r.ku, r.tu,
-              r.pid.standard.kp, r.pid.standard.ti, r.pid.standard.td);
+  std::printf(
+      "measured: rig Ku %.6g, Tu %.6g s; PID kp %.6g ti %.6g td %.6g; slope %.3g +- %.3g /s "
+      "watched %g s\n",
+      r.ku, r.tu, r.pid.standard.kp, r.pid.standard.ti, r.pid.standard.td, r.envelope_slope,
+      r.envelope_slope_resolution, r.watch_seconds);
+  // Near Ku the reference rig's envelope is resolved within the job's 0.5 s: no longer watch.
+  EXPECT_DOUBLE_EQ(r.watch_seconds, 0.5);
+  EXPECT_LE(r.envelope_slope_resolution, 0.01);
+  EXPECT_GE(r.envelope_slope, 0.0);
+  EXPECT_LE(r.envelope_slope, r.envelope_slope_resolution);
   expect_rel_near(r.pid.standard.kp, 1020.0, 0.05, "kp");
   expect_rel_near(r.pid.standard.ti, 0.0150, 0.05, "ti");
   expect_rel_near(r.pid.standard.td, 0.0038, 0.05, "td");
@@ -184,6 +195,197 @@ TEST(ZieglerNichols, ACancelledSearchStopsAtItsNextProbe) {
   EXPECT_EQ(r.message, "cancelled");
   EXPECT_EQ(r.simulations, 1u);
   EXPECT_EQ(r.plant_steps, 0u);
+}
+
+}  // namespace
+
+namespace {
+
+using ehatune::ControllerParams;
+using ehatune::EhaPlant;
+using ehatune::RigParams;
+using ehatune::SimConfig;
+
+/// A rig 14 times the reference mass: near Ku its envelope settles for seconds, so a 2 s watch
+/// reads a decay of a few % per second as sustained (the "heavier rig").
+RigParams heavy_rig() {
+  RigParams rig;
+  rig.M = 700.0;
+  return rig;
+}
+
+/// The heavy rig's ZN timing: a 2 s job; h = 1e-4 resolves its slow loop (Tu about 0.13 s) as
+/// h = 1e-5 does (Ku equal to 6 digits) at a tenth of the cost.
+SimConfig heavy_sim() {
+  return SimConfig{2.0, 1e-3, 1e-4};
+}
+
+/// The envelope's log-slope of a P-only step run of `duration` at `gain`, fitted here without the
+/// library's estimator: sample extrema of e (no refinement), peak-to-peak between neighbours,
+/// the first four extrema (the step transient) skipped, least squares of ln(peak-to-peak) on the
+/// midpoint times [1/s].
+double long_run_slope(const RigParams& rig, double gain, double duration) {
+  ControllerParams p;
+  p.type = ehatune::ControllerType::pid;
+  p.gains = ehatune::PidGains{gain, 0.0, 0.0};
+  p.u_max = rig.u_max;
+  SimConfig sim = heavy_sim();
+  sim.duration = duration;
+  ehatune::SimOptions options;
+  options.trace_points = ehatune::sample_count(sim);
+  const ehatune::SimResult r = ehatune::simulate(EhaPlant(rig), ehatune::Controller(p, 1e-3),
+                                                 ehatune::StepReference{1e-3, 0.0}, sim, options);
+  EXPECT_EQ(r.status, ehatune::SimStatus::ok) << "gain " << gain;
+  std::vector<double> t_ext;
+  std::vector<double> e_ext;
+  for (std::size_t k = 1; k + 1 < r.trace.size(); ++k) {
+    const double e0 = r.trace[k - 1].e;
+    const double e1 = r.trace[k].e;
+    const double e2 = r.trace[k + 1].e;
+    if ((e1 > e0 && e1 >= e2) || (e1 < e0 && e1 <= e2)) {
+      t_ext.push_back(r.trace[k].t);
+      e_ext.push_back(e1);
+    }
+  }
+  double st = 0.0;
+  double sl = 0.0;
+  double stt = 0.0;
+  double stl = 0.0;
+  double n = 0.0;
+  for (std::size_t i = 5; i < e_ext.size(); ++i) {
+    const double t = 0.5 * (t_ext[i] + t_ext[i - 1]);
+    const double l = std::log(std::abs(e_ext[i] - e_ext[i - 1]));
+    st += t;
+    sl += l;
+    stt += t * t;
+    stl += t * l;
+    n += 1.0;
+  }
+  EXPECT_GT(n, 100.0) << "gain " << gain;  // a 30 s run holds hundreds of half periods
+  return (n * stl - st * sl) / (n * stt - st * st);
+}
+
+TEST(ZieglerNichols, HeavyRigWatchesUntilTheSlopeIsResolvedAndMatchesALongRun) {
+  const RigParams rig = heavy_rig();
+  ZieglerNicholsSettings watch_duration;  // the old experiment: every probe watches 2 s
+  watch_duration.sim = heavy_sim();
+  watch_duration.max_watch = watch_duration.sim.duration;
+  const ZieglerNicholsResult old = ehatune::ziegler_nichols(EhaPlant(rig), watch_duration);
+  ASSERT_TRUE(old.found) << old.message;
+  EXPECT_DOUBLE_EQ(old.watch_seconds, 2.0);
+
+  ZieglerNicholsSettings settings;  // max_watch 20 s by default
+  settings.sim = heavy_sim();
+  const ZieglerNicholsResult r = ehatune::ziegler_nichols(EhaPlant(rig), settings);
+  ASSERT_TRUE(r.found) << r.message;
+
+  // The reference: 30 s runs, the gain where their envelope slope crosses zero, by bisection in
+  // [0.95, 1.05] x Ku to 1e-4.
+  constexpr double kLong = 30.0;
+  double lo = 0.95 * r.ku;
+  double hi = 1.05 * r.ku;
+  ASSERT_LT(long_run_slope(rig, lo, kLong), 0.0);
+  ASSERT_GT(long_run_slope(rig, hi, kLong), 0.0);
+  while (hi / lo - 1.0 > 1e-4) {
+    const double mid = std::sqrt(lo * hi);
+    (long_run_slope(rig, mid, kLong) >= 0.0 ? hi : lo) = mid;
+  }
+  const double reference = std::sqrt(lo * hi);
+  std::printf(
+      "measured: heavy rig (M 700 kg, 2 s job) Ku %.6g (2 s watch: %.6g, %+.2f %%), 30 s reference "
+      "%.6g (%+.3f %%); slope %.2e +- %.2e /s watched %g s; %zu runs, %zu plant steps (2 s watch: "
+      "%zu)\n",
+      r.ku, old.ku, 100.0 * (old.ku / reference - 1.0), reference, 100.0 * (r.ku / reference - 1.0),
+      r.envelope_slope, r.envelope_slope_resolution, r.watch_seconds, r.simulations, r.plant_steps,
+      old.plant_steps);
+  // The 2 s watch was more than 1 % low: at its Ku the oscillation still decays.
+  EXPECT_LT(old.ku, 0.99 * reference);
+  EXPECT_LT(long_run_slope(rig, old.ku, kLong), 0.0);
+  // The longer watch: within 0.5 % of the long run's crossing.
+  expect_rel_near(r.ku, reference, 0.005, "Ku against the 30 s reference");
+  // The slope at Ku is resolved to 0.01/s and within its resolution of 0, on the sustained side.
+  EXPECT_LE(r.envelope_slope_resolution, settings.slope_resolution);
+  EXPECT_GE(r.envelope_slope, 0.0);
+  EXPECT_LE(r.envelope_slope, r.envelope_slope_resolution);
+  EXPECT_GT(r.watch_seconds, settings.sim.duration);
+  EXPECT_LE(r.watch_seconds, settings.max_watch);
+  // Within the job's plant-step budget.
+  EXPECT_LE(static_cast<double>(r.plant_steps),
+            ehatune::ziegler_nichols_plant_steps(settings.sim, settings.max_watch));
+  EXPECT_GT(r.plant_steps, old.plant_steps);
+}
+
+TEST(ZieglerNichols, TheStepBudgetStopsTheLongerWatchesFirst) {
+  ZieglerNicholsSettings settings;
+  settings.sim = heavy_sim();
+  // 40 runs of the job's 2 s (it takes 57 unbounded): the bracketing fits, the 8 s watches
+  // near Ku do not all.
+  const double run = 2.0 / 1e-4;
+  settings.max_plant_steps = 40.0 * run;
+  const ZieglerNicholsResult tight = ehatune::ziegler_nichols(EhaPlant(heavy_rig()), settings);
+  ASSERT_TRUE(tight.found) << tight.message;
+  EXPECT_LE(static_cast<double>(tight.plant_steps), settings.max_plant_steps);
+  // The result says the slope was not resolved.
+  EXPECT_GT(tight.envelope_slope_resolution, settings.slope_resolution);
+
+  // A budget below the first probe: not found, with the reason.
+  settings.max_plant_steps = 0.5 * run;
+  const ZieglerNicholsResult none = ehatune::ziegler_nichols(EhaPlant(heavy_rig()), settings);
+  EXPECT_FALSE(none.found);
+  EXPECT_NE(none.message.find("budget"), std::string::npos) << none.message;
+  EXPECT_EQ(none.simulations, 0U);
+  EXPECT_EQ(none.plant_steps, 0U);
+}
+
+TEST(ZieglerNichols, SlopeStandardErrorOfSyntheticSignals) {
+  const double dt = 1e-3;
+  // A pure exponential envelope: the fit is exact.
+  const ehatune::Oscillation exact =
+      ehatune::estimate_oscillation(damped_cosine(-0.05, 0.5, dt, 4000), dt);
+  ASSERT_TRUE(exact.oscillating);
+  EXPECT_LT(exact.growth_rate_error, 1e-4);
+  EXPECT_GT(exact.fitted, 10U);
+  // An envelope that bends (a fast decay riding on a slow one) leaves residuals: the error grows,
+  // and it shrinks as the watch gets longer.
+  const auto bent = [&](std::size_t n) {
+    std::vector<double> e(n);
+    const double w = 2.0 * std::numbers::pi / 0.5;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double t = static_cast<double>(k) * dt;
+      e[k] = (std::exp(-0.02 * t) + 2.0 * std::exp(-2.0 * t)) * std::cos(w * t + 0.3);
+    }
+    return ehatune::estimate_oscillation(e, dt);
+  };
+  const ehatune::Oscillation short_watch = bent(2000);
+  const ehatune::Oscillation long_watch = bent(16000);
+  EXPECT_GT(short_watch.growth_rate_error, 0.01);
+  EXPECT_LT(long_watch.growth_rate_error, short_watch.growth_rate_error);
+  EXPECT_FALSE(short_watch.decayed_to_noise);
+  // A decay into rounding noise is flagged: the fit stops there.
+  const ehatune::Oscillation gone =
+      ehatune::estimate_oscillation(damped_cosine(-40.0, 0.5, dt, 4000), dt);
+  EXPECT_TRUE(gone.decayed_to_noise);
+  // Below three fitted amplitudes the error is unknown.
+  EXPECT_EQ(ehatune::Oscillation{}.growth_rate_error, std::numeric_limits<double>::infinity());
+}
+
+TEST(ZieglerNichols, WatchSettingsAreValidated) {
+  ZieglerNicholsSettings s;
+  s.max_watch = 0.0;
+  EXPECT_THROW((void)ehatune::ziegler_nichols(ehatune::triple_lag_plant(), s),
+               std::invalid_argument);
+  s = ZieglerNicholsSettings{};
+  s.slope_resolution = -0.01;
+  EXPECT_THROW((void)ehatune::ziegler_nichols(ehatune::triple_lag_plant(), s),
+               std::invalid_argument);
+  s = ZieglerNicholsSettings{};
+  s.max_plant_steps = -1.0;
+  EXPECT_THROW((void)ehatune::ziegler_nichols(ehatune::triple_lag_plant(), s),
+               std::invalid_argument);
+  // The budget: 64 runs of the shortest watch plus 16 of the longest.
+  const SimConfig sim{0.5, 1e-3, 1e-5};
+  EXPECT_DOUBLE_EQ(ehatune::ziegler_nichols_plant_steps(sim, 20.0), 64.0 * 5e4 + 16.0 * 2e6);
+  EXPECT_DOUBLE_EQ(ehatune::ziegler_nichols_plant_steps(sim, 0.1), 80.0 * 5e4);
 }
 
 }  // namespace

@@ -35,8 +35,8 @@ double plant_steps_per_simulation(const JobSpec& spec) {
 
 double plant_steps_per_job(const JobSpec& spec) {
   if (spec.tuner.method == TuningMethod::ziegler_nichols) {
-    // Bracketing and bisection: about log2(Ku) + log2(1/tolerance) runs; 64 bounds it.
-    return 64.0 * plant_steps_per_simulation(spec);
+    // Bracketing and bisection at the job's duration, and the longer watches near Ku.
+    return ziegler_nichols_plant_steps(spec.simulation, spec.tuner.zn_max_watch);
   }
   // tuner.polish: at most its budget of evaluations more, each one as many runs as a swarm's.
   const double polish = spec.tuner.polish
@@ -90,10 +90,14 @@ SimulationOutcome run_simulation(const JobSpec& spec, const std::optional<Cancel
 }
 
 ZieglerNicholsResult run_ziegler_nichols(const JobSpec& spec,
-                                         const std::optional<CancelToken>& cancel) {
+                                         const std::optional<CancelToken>& cancel,
+                                         std::optional<double> max_plant_steps) {
   ZieglerNicholsSettings settings;
   settings.cancel = cancel;
   settings.step_amplitude = spec.tuner.zn_step_amplitude;
+  settings.max_watch = spec.tuner.zn_max_watch;
+  settings.max_plant_steps = max_plant_steps.value_or(
+      ziegler_nichols_plant_steps(spec.simulation, spec.tuner.zn_max_watch));
   settings.sim = spec.simulation;
   settings.u_max = spec.plant.rig.u_max;
   return ziegler_nichols(EhaPlant(spec.plant.rig), settings);

@@ -689,14 +689,17 @@ void Api::ziegler_nichols(const httplib::Request& req, httplib::Response& res,
                           const httplib::ContentReader& reader) {
   only_params(req, {});
   const JobSpec spec = wire::parse_job_spec_text(json_body(req, res, reader), c_.config->limits);
-  // Bracketing and bisection take at most 64 runs (plant_steps_per_job of a ZN job).
+  // The search at the job's duration alone must fit; its longer watches near Ku stop extending
+  // within the synchronous budget (the result's envelope_slope_resolution shows how far).
   JobSpec zn = spec;
   zn.tuner.method = TuningMethod::ziegler_nichols;
-  check_sync_budget(plant_steps_per_job(zn), c_.config->sync_max_plant_steps,
-                    "the Ziegler-Nichols experiment (at most 64 runs)");
+  check_sync_budget(ziegler_nichols_plant_steps(zn.simulation, zn.simulation.duration),
+                    c_.config->sync_max_plant_steps,
+                    "the Ziegler-Nichols experiment (80 runs of duration)");
+  const double budget = std::min(plant_steps_per_job(zn), c_.config->sync_max_plant_steps);
   std::atomic<std::uint64_t>* steps = c_.sync_plant_steps;
-  send_json(res, 200, run_sync([spec, steps] {
-              const ZieglerNicholsResult zn_result = run_ziegler_nichols(spec);
+  send_json(res, 200, run_sync([spec, steps, budget] {
+              const ZieglerNicholsResult zn_result = run_ziegler_nichols(spec, {}, budget);
               *steps += zn_result.plant_steps;
               return wire::to_json(zn_result);
             }));

@@ -429,6 +429,7 @@ TunerSpec read_tuner(ObjectReader& r, const JobLimits& limits,
     t.zn_step_amplitude = zr.number("step_amplitude", t.zn_step_amplitude);
     if (t.zn_step_amplitude == 0.0)
       fail("invalid_value", zr.child("step_amplitude"), "must be non-zero");
+    t.zn_max_watch = ranged(zr, "max_watch", t.zn_max_watch, Range::positive);
     zr.finish();
   }
   r.finish();
@@ -550,6 +551,21 @@ void check_consistency(const JobSpec& s, const JobLimits& limits) {
   } else if (!(std::abs(t.zn_step_amplitude) < rig.x_s)) {
     fail("out_of_range", "/tuner/ziegler_nichols/step_amplitude",
          "must stay within the half stroke x_s = " + format_number(rig.x_s) + " m");
+  }
+  if (t.method == TuningMethod::ziegler_nichols) {
+    // The longest ZN watch is one simulation; the search's budget counts against the job's.
+    if (t.zn_max_watch / sim.step > static_cast<double>(limits.max_steps_per_simulation)) {
+      fail("over_limit", "/tuner/ziegler_nichols/max_watch",
+           "max_watch / step = " + format_number(t.zn_max_watch / sim.step) +
+               " RK4 steps exceeds the limit of " +
+               std::to_string(limits.max_steps_per_simulation));
+    }
+    if (plant_steps_per_job(s) > limits.max_plant_steps_per_job) {
+      fail("over_limit", "/tuner/ziegler_nichols/max_watch",
+           "the Ziegler-Nichols search (64 runs of duration, 16 of max_watch) takes " +
+               format_number(plant_steps_per_job(s)) + " plant steps, over the job limit of " +
+               format_number(limits.max_plant_steps_per_job));
+    }
   }
 }
 
@@ -689,6 +705,12 @@ json to_json(const JobSpec& s) {
       {"recheck_tolerance", s.tuner.recheck_tolerance},
   };
   if (s.tuner.polish) tuner["polish"] = to_json(*s.tuner.polish);
+  // max_watch: in a ZN job's document, and in any other that sets it (a PSO job's, such as the
+  // paper job's, stays as it was before the setting existed).
+  if (s.tuner.method == TuningMethod::ziegler_nichols ||
+      s.tuner.zn_max_watch != TunerSpec{}.zn_max_watch) {
+    tuner["ziegler_nichols"]["max_watch"] = s.tuner.zn_max_watch;
+  }
   json document{
       {"name", s.name},
       {"plant", plant},

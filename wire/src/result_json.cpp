@@ -120,6 +120,8 @@ json to_json(const ZieglerNicholsResult& zn) {
   out["ku"] = zn.ku;
   out["tu"] = zn.tu;
   out["envelope_slope"] = zn.envelope_slope;
+  out["envelope_slope_resolution"] = zn.envelope_slope_resolution;
+  out["watch_seconds"] = zn.watch_seconds;
   out["kp"] = zn.pid.standard.kp;
   out["ti"] = zn.pid.standard.ti;
   out["td"] = zn.pid.standard.td;

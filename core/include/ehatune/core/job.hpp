@@ -55,6 +55,10 @@ struct TunerSpec {
   /// Step of the ZN experiment (method ziegler_nichols) [m]; its timing and saturation are the
   /// job's.
   double zn_step_amplitude = 1e-3;
+  /// Longest watch of one ZN probe [s] (docs/model.md "Ziegler-Nichols: how long to watch");
+  /// each probe watches from the job's duration, doubling until the envelope's log-slope is
+  /// resolved to 0.01/s.
+  double zn_max_watch = 20.0;
   /// Re-check of a PSO job's final gains at `h/10` (docs/model.md "Re-check"): a warning when
   /// `|c_fine - c| / c` exceeds this. 0: no re-check. (Constraints live in the Objective.)
   double recheck_tolerance = 1e-3;
@@ -111,9 +115,12 @@ struct SimulationOutcome {
 [[nodiscard]] SimulationOutcome run_simulation(const JobSpec& spec,
                                                const std::optional<CancelToken>& cancel = {});
 
-/// Ziegler-Nichols on the spec's plant, with the job's timing and saturation.
+/// Ziegler-Nichols on the spec's plant, with the job's timing and saturation, within
+/// `max_plant_steps` (default: plant_steps_per_job; a smaller budget stops the longer watches
+/// from extending first).
 [[nodiscard]] ZieglerNicholsResult run_ziegler_nichols(
-    const JobSpec& spec, const std::optional<CancelToken>& cancel = {});
+    const JobSpec& spec, const std::optional<CancelToken>& cancel = {},
+    std::optional<double> max_plant_steps = {});
 
 /// The tuning problem the spec defines (plant, controller, reference, timing, objective, box).
 [[nodiscard]] ControllerTuningProblem<EhaPlant> make_tuning_problem(const JobSpec& spec);
