@@ -214,7 +214,7 @@ RigParams heavy_rig() {
   return rig;
 }
 
-/// The heavy rig's ZN timing: a 2 s job; h = 1e-4 resolves its slow loop (Tu about 0.13 s) as
+/// The heavy rig's ZN timing: a 2 s job; h = 1e-4 resolves its slow loop (Tu about 0.10 s) as
 /// h = 1e-5 does (Ku equal to 6 digits) at a tenth of the cost.
 SimConfig heavy_sim() {
   return SimConfig{2.0, 1e-3, 1e-4};
