@@ -256,6 +256,40 @@ TEST(Identify, BitIdenticalOverThreadCountsAndThroughAJsonCheckpoint) {
   EXPECT_TRUE(test::same_bits(one.identification->fit_rmse, rest.identification->fit_rmse));
 }
 
+TEST(Identify, PolishRefinesTheFitBitIdenticallyOverThreadCounts) {
+  JobSpec spec = base_spec();
+  spec.tuner.pso.particles = 10;
+  spec.tuner.pso.iterations = 8;
+  spec.tuner.polish = NelderMeadSettings{};
+  spec.tuner.polish->evaluations = 40;
+  spec.data = data_of(the_experiment(), IdentificationMode::open_loop, 0.0, 1);
+  const TuningOutcome one = identify(spec, 1);
+  const TuningOutcome two = identify(spec, 2);
+  ASSERT_TRUE(one.polish);
+  EXPECT_LE(one.polish->cost_after, one.polish->cost_before);
+  EXPECT_EQ(one.best.evaluation.cost, one.polish->cost_after);
+  EXPECT_TRUE(test::same_bits(one.identification->values, two.identification->values));
+  test::expect_same_history(one.history, two.history);
+  const json r = wire::to_json(one, spec);
+  EXPECT_EQ(r["polish"]["cost_after"].get<double>(), r["identification"]["fit_rmse"].get<double>());
+  EXPECT_EQ(r["history"].back()["phase"], "polish");
+  EXPECT_TRUE(r["history"].back()["gbest"].contains("M"));
+
+  // Exported during the polish (its third step), resumed: the same fit, bit for bit.
+  std::string checkpoint;
+  TuningControl first;
+  first.threads = 2;
+  first.on_iteration = [&](const IterationReport& report, const SwarmState& st) {
+    if (report.iteration == 11) checkpoint = wire::to_json(st).dump();
+  };
+  (void)run_tuning(spec, first);
+  ASSERT_FALSE(checkpoint.empty());
+  const TuningOutcome rest =
+      identify(spec, 1, wire::swarm_state_from_json(wire::parse_json_text(checkpoint)));
+  EXPECT_TRUE(test::same_bits(one.identification->values, rest.identification->values));
+  EXPECT_TRUE(test::same_bits(one.identification->fit_rmse, rest.identification->fit_rmse));
+}
+
 // =============================================================================================
 // The spec and the result
 

@@ -10,6 +10,7 @@
 #include "ehatune/core/batch_evaluator.hpp"
 #include "ehatune/core/job.hpp"
 #include "ehatune/core/lane_engine.hpp"
+#include "ehatune/core/nelder_mead.hpp"
 #include "ehatune/core/rk4.hpp"
 #include "lane_kernel.hpp"
 
@@ -570,14 +571,20 @@ TuningOutcome run_identification(const JobSpec& spec, const TuningControl& contr
   run.cancel = control.cancel;
   run.resume = control.resume;
   run.elapsed_before = control.elapsed_before;
+  PolishPhase polish(spec.tuner.polish, run);  // tuner.polish: Nelder-Mead from gbest after
   PsoResult pso = swarm.run(problem, evaluator, run);
+  polish.run(problem, evaluator, swarm.box(), pso);
   TuningOutcome out;
   out.method = TuningMethod::identify;
+  out.polish = polish.summary();
   out.stop = pso.stop;
   out.history = std::move(pso.history);
   out.evaluations = pso.state.evaluations;
   std::optional<std::vector<double>> x;
-  if (pso.state.iteration > 0) x = pso.state.gbest_position;
+  if (pso.state.iteration > 0) {
+    const std::span<const double> best = polish.best_position(pso);
+    x = std::vector<double>(best.begin(), best.end());
+  }
   out.swarm = std::move(pso.state);
   finish_outcome(spec, problem, x, out);
   out.elapsed_seconds =
