@@ -1,10 +1,12 @@
 // Quality of the paper job (`ehatune tune {}`: 30 particles x 100 iterations, h = 1e-5) over
 // several seeds, without and with the Nelder-Mead polish (tuner.polish, docs/model.md "Polish"):
-// median and worst final cost, evaluations and wall time, printed as a table, then each seed.
+// median and worst final cost, evaluations, wall and CPU time, printed as a table, then each seed.
 // Both runs of a seed share the same swarm (the polish starts after it), so the difference is the
 // polish alone.
 //
 // Run: ./build/bench/ehatune_bench_quality [--seeds 10] [--evaluations 300] [--threads 2]
+
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -24,10 +26,22 @@ struct Run {
   double cost = 0.0;
   std::size_t evaluations = 0;
   double seconds = 0.0;
+  double cpu_seconds = 0.0;  ///< CPU time of the process over the run (all threads)
   std::string polish_stop;
   std::size_t polish_evaluations = 0;
   double cost_before = 0.0;
 };
+
+/// CPU seconds of the whole process so far (all threads): a loaded machine inflates it far less
+/// than wall time.
+double process_cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  const auto sec = [](const timeval& t) {
+    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+  };
+  return sec(u.ru_utime) + sec(u.ru_stime);
+}
 
 Run run(std::uint64_t seed, std::size_t polish, std::size_t threads) {
   JobSpec spec;  // the paper job
@@ -39,10 +53,12 @@ Run run(std::uint64_t seed, std::size_t polish, std::size_t threads) {
   }
   TuningControl control;
   control.threads = threads;
+  const double cpu = process_cpu_seconds();
   const auto start = std::chrono::steady_clock::now();
   const TuningOutcome out = run_tuning(spec, control);
   Run r;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.cpu_seconds = process_cpu_seconds() - cpu;
   r.cost = out.best.evaluation.cost;
   r.evaluations = out.evaluations;
   if (out.polish) {
@@ -63,16 +79,19 @@ void row(const char* name, const std::vector<Run>& runs) {
   std::vector<double> cost;
   std::vector<double> evals;
   std::vector<double> secs;
+  std::vector<double> cpu;
   double total = 0.0;
   for (const Run& r : runs) {
     cost.push_back(r.cost);
     evals.push_back(static_cast<double>(r.evaluations));
     secs.push_back(r.seconds);
+    cpu.push_back(r.cpu_seconds);
     total += r.seconds;
   }
-  std::printf("%-12s %14.6e %14.6e %14.6e %12.0f %12.3f %12.2f\n", name, median(cost),
+  std::printf("%-12s %14.6e %14.6e %14.6e %12.0f %12.3f %12.3f %12.2f\n", name, median(cost),
               *std::max_element(cost.begin(), cost.end()),
-              *std::min_element(cost.begin(), cost.end()), median(evals), median(secs), total);
+              *std::min_element(cost.begin(), cost.end()), median(evals), median(secs), median(cpu),
+              total);
 }
 
 double load() {
@@ -121,8 +140,8 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  std::printf("\n%-12s %14s %14s %14s %12s %12s %12s\n", "", "median cost", "worst cost",
-              "best cost", "median evals", "median s", "total s");
+  std::printf("\n%-12s %14s %14s %14s %12s %12s %12s %12s\n", "", "median cost", "worst cost",
+              "best cost", "median evals", "median s", "median cpu s", "total s");
   row("pso", plain);
   row("pso+polish", polished);
   std::printf("\n%6s %14s %14s %10s %8s %12s\n", "seed", "pso cost", "polished", "gain %", "evals",
