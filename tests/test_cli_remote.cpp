@@ -156,6 +156,42 @@ TEST_F(CliRemote, EveryCommandInAPipeWithItsExitCode) {
   EXPECT_EQ(run("status " + running + url_flag()).exit_code, kJobFailed);
 }
 
+TEST_F(CliRemote, TheResultTableShowsConstraintsScenariosPolishAndPhases) {
+  // A robust job with a constraint it cannot meet, and a polished one: the table has the
+  // constraint with its violation, feasible NO and the warning, a row per scenario, the polish
+  // summary, and the history its PHASE column.
+  const std::string robust = write("robust.json", R"({"simulation": {"duration": 0.02},
+      "scenarios": [{"M": 40}, {"M": 80, "beta": 5e8}], "objective": {"aggregate": "worst"},
+      "tuner": {"particles": 3, "iterations": 2, "constraints": {"rmse": {"max": 1e-12}}}})");
+  const RunResult submitted = run("submit " + quote(robust) + " --wait --quiet" + url_flag());
+  ASSERT_EQ(submitted.exit_code, kOk) << submitted.err;
+  const std::string id = stdout_json(submitted)["id"].get<std::string>();
+  const RunResult table = run("result " + id + " --output table" + url_flag());
+  EXPECT_NE(table.out.find("feasible    NO"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("constraint  rmse <= 1e-12: "), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("VIOLATED by "), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("warning     no feasible gains found"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("recheck     cost at step/10"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("aggregate   worst of 2 scenarios: cost "), std::string::npos)
+      << table.out;
+  EXPECT_NE(table.out.find("{\"M\":40.0}"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("{\"M\":80.0,\"beta\":500000000.0}"), std::string::npos)
+      << table.out;
+
+  const std::string polished = write("polish.json", R"({"simulation": {"duration": 0.02},
+      "tuner": {"particles": 3, "iterations": 2,
+                "polish": {"method": "nelder_mead", "evaluations": 12}}})");
+  const RunResult done = run("submit " + quote(polished) + " --wait --quiet" + url_flag());
+  ASSERT_EQ(done.exit_code, kOk) << done.err;
+  const std::string pid = stdout_json(done)["id"].get<std::string>();
+  const RunResult ptable = run("result " + pid + " --output table" + url_flag());
+  EXPECT_NE(ptable.out.find("polish      nelder_mead: cost "), std::string::npos) << ptable.out;
+  EXPECT_EQ(ptable.out.find("feasible"), std::string::npos) << ptable.out;  // no constraints
+  const RunResult history = run("history " + pid + " --output table" + url_flag());
+  EXPECT_NE(history.out.find("PHASE"), std::string::npos) << history.out;
+  EXPECT_NE(history.out.find("polish initial"), std::string::npos) << history.out;
+}
+
 TEST_F(CliRemote, BadInputExitsTwo) {
   const RunResult bad =
       run("submit " + quote(write("bad.json", R"({"tuner": {"particles": 0}})")) + url_flag());

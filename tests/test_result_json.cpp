@@ -728,6 +728,28 @@ TEST(EnumNames, EveryCoreNameIsTheTables) {
     EXPECT_EQ(ehatune::to_string(v), ehatune::wire::kStopReasonNames[i]);
     EXPECT_EQ(ehatune::wire::stop_reason_named(ehatune::wire::kStopReasonNames[i]), v);
   }
+  // The enums of this session's documents: core's to_string (its messages), the writers' name()
+  // and the readers' doc enums all spell each value as its table.
+  const auto same = [](const auto& table, auto core_value, auto doc_value) {
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      const auto c = static_cast<decltype(core_value)>(i);
+      EXPECT_EQ(ehatune::to_string(c), table[i]);
+      EXPECT_EQ(ehatune::wire::name(c), table[i]);
+      EXPECT_EQ(doc::to_string(static_cast<decltype(doc_value)>(i)), table[i]);
+    }
+  };
+  same(ehatune::wire::kPhaseNames, ehatune::TuningPhase{}, doc::Phase{});
+  same(ehatune::wire::kPolishStepNames, ehatune::PolishStep{}, doc::PolishStep{});
+  same(ehatune::wire::kPolishStopNames, ehatune::PolishStop{}, doc::PolishStop{});
+  same(ehatune::wire::kAggregateNames, ehatune::Aggregate{}, doc::AggregateMethod{});
+  same(ehatune::wire::kScenarioSourceNames, ehatune::ScenarioSource{}, doc::ScenarioSource{});
+  same(ehatune::wire::kIdentificationModeNames, ehatune::IdentificationMode{},
+       doc::IdentificationMode{});
+  for (std::size_t i = 0; i < ehatune::wire::kTuningMethodNames.size(); ++i) {
+    const auto v = static_cast<ehatune::TuningMethod>(i);
+    EXPECT_EQ(ehatune::to_string(v), ehatune::wire::kTuningMethodNames[i]);
+    EXPECT_EQ(ehatune::wire::name(v), ehatune::wire::kTuningMethodNames[i]);
+  }
   EXPECT_EQ(ehatune::wire::name(static_cast<SimStatus>(99)), "unknown");
   EXPECT_FALSE(ehatune::wire::sim_status_named("melted").has_value());
 }

@@ -109,13 +109,22 @@ void print_list_table(const client::JobPage& page, std::ostream& out) {
 }
 
 void print_history_table(const client::History& h, std::ostream& out) {
-  out << pad("ITERATION", 11) << pad("EVALS", 8) << pad("GBEST COST", 14) << pad("BEST", 14)
-      << pad("MEAN", 14) << pad("DIVERSITY", 11) << "GBEST\n";
+  // A PHASE column (pso, or polish with its Nelder-Mead step) only for jobs with a polish.
+  bool phases = false;
+  for (const client::IterationProgress& p : h.entries) phases = phases || p.phase.has_value();
+  out << pad("ITERATION", 11) << (phases ? pad("PHASE", 17) : "") << pad("EVALS", 8)
+      << pad("GBEST COST", 14) << pad("BEST", 14) << pad("MEAN", 14) << pad("DIVERSITY", 11)
+      << "GBEST\n";
   for (const client::IterationProgress& p : h.entries) {
-    out << pad(std::to_string(p.iteration), 11) << pad(std::to_string(p.evaluations), 8)
-        << pad(number("%.8g", p.gbest_cost), 14) << pad(number("%.8g", p.best_cost), 14)
-        << pad(optional_number("%.6g", p.mean_cost), 14) << pad(number("%.4f", p.diversity), 11)
-        << gains_text(p.gbest) << "\n";
+    std::string phase(p.phase ? client::to_string(*p.phase) : std::string_view("-"));
+    if (p.step) {
+      phase += ' ';
+      phase += client::to_string(*p.step);
+    }
+    out << pad(std::to_string(p.iteration), 11) << (phases ? pad(phase, 17) : "")
+        << pad(std::to_string(p.evaluations), 8) << pad(number("%.8g", p.gbest_cost), 14)
+        << pad(number("%.8g", p.best_cost), 14) << pad(optional_number("%.6g", p.mean_cost), 14)
+        << pad(number("%.4f", p.diversity), 11) << gains_text(p.gbest) << "\n";
   }
   out << h.id << " " << client::to_string(h.status) << ", " << h.iterations
       << " iterations done; next: --since " << h.next_since << "\n";

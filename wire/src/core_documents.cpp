@@ -12,6 +12,15 @@ static_assert(static_cast<std::size_t>(ControllerType::pid) == 0 &&
               static_cast<std::size_t>(ControllerType::smc_pid) + 1 == kControllerTypeNames.size());
 static_assert(static_cast<std::size_t>(StopReason::iterations) == 0 &&
               static_cast<std::size_t>(StopReason::cancelled) + 1 == kStopReasonNames.size());
+static_assert(static_cast<std::size_t>(TuningMethod::identify) + 1 == kTuningMethodNames.size());
+static_assert(static_cast<std::size_t>(TuningPhase::polish) + 1 == kPhaseNames.size());
+static_assert(static_cast<std::size_t>(PolishStep::shrink) + 1 == kPolishStepNames.size());
+static_assert(static_cast<std::size_t>(PolishStop::cancelled) + 1 == kPolishStopNames.size());
+static_assert(static_cast<std::size_t>(Aggregate::cvar) + 1 == kAggregateNames.size());
+static_assert(static_cast<std::size_t>(ScenarioSource::uncertainty) + 1 ==
+              kScenarioSourceNames.size());
+static_assert(static_cast<std::size_t>(IdentificationMode::closed_loop) + 1 ==
+              kIdentificationModeNames.size());
 
 std::string_view name(SimStatus value) {
   return enum_name(kSimStatusNames, value);
@@ -21,6 +30,15 @@ std::string_view name(ControllerType value) {
 }
 std::string_view name(StopReason value) {
   return enum_name(kStopReasonNames, value);
+}
+std::string_view name(TuningMethod value) { return enum_name(kTuningMethodNames, value); }
+std::string_view name(TuningPhase value) { return enum_name(kPhaseNames, value); }
+std::string_view name(PolishStep value) { return enum_name(kPolishStepNames, value); }
+std::string_view name(PolishStop value) { return enum_name(kPolishStopNames, value); }
+std::string_view name(Aggregate value) { return enum_name(kAggregateNames, value); }
+std::string_view name(ScenarioSource value) { return enum_name(kScenarioSourceNames, value); }
+std::string_view name(IdentificationMode value) {
+  return enum_name(kIdentificationModeNames, value);
 }
 
 std::optional<SimStatus> sim_status_named(std::string_view text) {

@@ -1,5 +1,6 @@
 #include "ehatune/wire/result_json.hpp"
 
+#include "ehatune/wire/core_documents.hpp"
 #include "ehatune/wire/identify_json.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/wire/polish_json.hpp"
@@ -58,7 +59,7 @@ json trace_to_json(const std::vector<TracePoint>& trace) {
 json gains_to_json(const ControllerParams& params) {
   const PidGains& g = params.gains;
   json out{
-      {"controller", to_string(params.type)},
+      {"controller", name(params.type)},
       {"kp", g.kp},
       {"ki", g.ki},
       {"kd", g.kd},
@@ -90,7 +91,7 @@ json to_json(const IterationReport& r, const ParameterMapping& mapping) {
       {"evaluations", r.evaluations},
       {"gbest", candidate_to_json(mapping, r.gbest_position)},
       {"gbest_cost", r.gbest_cost},
-      {"gbest_status", to_string(r.gbest_status)},
+      {"gbest_status", name(r.gbest_status)},
       {"gbest_feasible", r.gbest_status == SimStatus::ok && r.gbest_violation == 0.0},
       {"gbest_violation", r.gbest_violation},
       {"best_cost", r.best_cost},
@@ -99,8 +100,8 @@ json to_json(const IterationReport& r, const ParameterMapping& mapping) {
       {"diversity", r.diversity},
   };
   // Jobs with a polish mark each entry's phase, and polish entries their Nelder-Mead step.
-  if (r.phase) entry["phase"] = to_string(*r.phase);
-  if (r.polish_step) entry["step"] = to_string(*r.polish_step);
+  if (r.phase) entry["phase"] = name(*r.phase);
+  if (r.polish_step) entry["step"] = name(*r.polish_step);
   return entry;
 }
 
@@ -131,7 +132,7 @@ json to_json(const ZieglerNicholsResult& zn) {
 
 json to_json(const SimulationOutcome& o) {
   return json{
-      {"status", to_string(o.result.status)},  {"message", o.result.message},
+      {"status", name(o.result.status)},  {"message", o.result.message},
       {"time_reached", o.result.time_reached}, {"plant_steps", o.result.plant_steps},
       {"gains", gains_to_json(o.controller)},  {"cost", o.evaluation.cost},
       {"metrics", to_json(o.result.metrics)},  {"trace", trace_to_json(o.result.trace)},
@@ -144,11 +145,11 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
   for (const json& e : earlier_history) history.push_back(e);
   for (const IterationReport& r : o.history) history.push_back(iteration_to_json(spec, r));
   json out{
-      {"method", to_string(o.method)},
-      {"stop_reason", to_string(o.stop)},
+      {"method", name(o.method)},
+      {"stop_reason", name(o.stop)},
       {"gains", gains_to_json(o.best.controller)},
       {"cost", o.best.evaluation.cost},
-      {"status", to_string(o.best.result.status)},
+      {"status", name(o.best.result.status)},
       {"message", o.best.result.message},
       {"metrics", to_json(o.best.result.metrics)},
       {"trace", trace_to_json(o.best.result.trace)},
@@ -161,7 +162,7 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
     // The swarm's iterations (a polished swarm's state counts the polish steps too).
     out["iterations"] = o.swarm->polish ? o.swarm->polish->pso_iteration : o.swarm->iteration;
     out["gbest_cost"] = o.swarm->gbest_cost;
-    out["gbest_status"] = to_string(o.swarm->gbest_status);
+    out["gbest_status"] = name(o.swarm->gbest_status);
   }
   // Constraints on the final gains' run: feasible when it succeeded and meets every one.
   json constraints = json::object();
@@ -186,7 +187,7 @@ json to_json(const TuningOutcome& o, const JobSpec& spec,
     const Recheck& r = *o.recheck;
     out["recheck"] = json{{"step", r.step},           {"cost", r.cost},
                           {"cost_fine", r.cost_fine}, {"rel", r.rel},
-                          {"tolerance", r.tolerance}, {"status_fine", to_string(r.status_fine)},
+                          {"tolerance", r.tolerance}, {"status_fine", name(r.status_fine)},
                           {"exceeded", r.exceeded()}};
     if (r.exceeded()) {
       warnings.push_back("recheck: the cost at step/10 differs by " + json(r.rel).dump() +

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "ehatune/wire/core_documents.hpp"
 #include "ehatune/wire/polish_json.hpp"
 #include "json_reader.hpp"
 
@@ -37,11 +38,9 @@ std::vector<double> numbers(ObjectReader& r, const std::string& key, bool costs 
   return out;
 }
 
-SimStatus status_from(const std::string& name, const std::string& path) {
-  for (SimStatus s :
-       {SimStatus::ok, SimStatus::diverged, SimStatus::stroke_limit, SimStatus::cancelled})
-    if (to_string(s) == name) return s;
-  fail("invalid_value", path, "unknown status \"" + name + "\"");
+SimStatus status_from(const std::string& text, const std::string& path) {
+  if (const auto s = sim_status_named(text)) return *s;
+  fail("invalid_value", path, "unknown status \"" + text + "\"");
 }
 }  // namespace
 
@@ -49,7 +48,7 @@ json to_json(const SwarmState& s) {
   json pbest_costs = json::array();
   for (double c : s.pbest_costs) pbest_costs.push_back(cost_to_json(c));
   json pbest_status = json::array();
-  for (SimStatus st : s.pbest_status) pbest_status.push_back(to_string(st));
+  for (SimStatus st : s.pbest_status) pbest_status.push_back(name(st));
   json rng = json::array();
   for (const Rng::State& st : s.rng) rng.push_back(json(st));
   json out{
@@ -64,7 +63,7 @@ json to_json(const SwarmState& s) {
       {"pbest_violations", s.pbest_violations},
       {"gbest_position", s.gbest_position},
       {"gbest_cost", cost_to_json(s.gbest_cost)},
-      {"gbest_status", to_string(s.gbest_status)},
+      {"gbest_status", name(s.gbest_status)},
       {"gbest_violation", s.gbest_violation},
       {"rng", rng},
       {"last_improvement", s.last_improvement},

@@ -10,19 +10,30 @@
 #include <vector>
 
 #include "ehatune/core/controller.hpp"
+#include "ehatune/core/identification.hpp"
+#include "ehatune/core/job.hpp"
 #include "ehatune/core/metrics.hpp"
+#include "ehatune/core/nelder_mead.hpp"
+#include "ehatune/core/polish_state.hpp"
 #include "ehatune/core/pso.hpp"
+#include "ehatune/core/scenarios.hpp"
 #include "ehatune/core/simulator.hpp"
 #include "ehatune/core/ziegler_nichols.hpp"
 #include "ehatune/wire/documents.hpp"
 
 namespace ehatune::wire {
 
-/// The document's name of a core enumerator (kSimStatusNames, kControllerTypeNames,
-/// kStopReasonNames).
+/// The document's name of a core enumerator, from its table in enum_names.hpp.
 [[nodiscard]] std::string_view name(SimStatus value);
 [[nodiscard]] std::string_view name(ControllerType value);
 [[nodiscard]] std::string_view name(StopReason value);
+[[nodiscard]] std::string_view name(TuningMethod value);
+[[nodiscard]] std::string_view name(TuningPhase value);
+[[nodiscard]] std::string_view name(PolishStep value);
+[[nodiscard]] std::string_view name(PolishStop value);
+[[nodiscard]] std::string_view name(Aggregate value);
+[[nodiscard]] std::string_view name(ScenarioSource value);
+[[nodiscard]] std::string_view name(IdentificationMode value);
 /// The core enumerator a document names, or nullopt.
 [[nodiscard]] std::optional<SimStatus> sim_status_named(std::string_view text);
 [[nodiscard]] std::optional<ControllerType> controller_type_named(std::string_view text);

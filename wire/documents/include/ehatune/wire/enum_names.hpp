@@ -32,24 +32,29 @@ inline constexpr std::array<std::string_view, 2> kControllerTypeNames{"pid", "sm
 inline constexpr std::array<std::string_view, 4> kStopReasonNames{"iterations", "stalled",
                                                                   "time_budget", "cancelled"};
 
-/// A history entry's `phase` (doc::Phase), present only in jobs with a polish.
+/// A result's `method` (core TuningMethod).
+inline constexpr std::array<std::string_view, 3> kTuningMethodNames{"pso", "ziegler_nichols",
+                                                                    "identify"};
+
+/// A history entry's `phase` (doc::Phase, core TuningPhase), present only in jobs with a polish.
 inline constexpr std::array<std::string_view, 2> kPhaseNames{"pso", "polish"};
 
-/// A polish history entry's `step` (doc::PolishStep): the Nelder-Mead move it made.
+/// A polish history entry's `step` (doc::PolishStep, core PolishStep): the Nelder-Mead move.
 inline constexpr std::array<std::string_view, 5> kPolishStepNames{"initial", "reflect", "expand",
                                                                   "contract", "shrink"};
 
-/// The result's `polish.stop` (doc::PolishStop).
+/// The result's `polish.stop` (doc::PolishStop, core PolishStop).
 inline constexpr std::array<std::string_view, 3> kPolishStopNames{"evaluations", "converged",
                                                                   "cancelled"};
 
-/// The result's `aggregate.method` (doc::AggregateMethod): over the scenarios.
+/// The result's `aggregate.method` (doc::AggregateMethod, core Aggregate): over the scenarios.
 inline constexpr std::array<std::string_view, 3> kAggregateNames{"mean", "worst", "cvar"};
 
-/// A scenario's `source` (doc::ScenarioSource): listed in the spec or drawn from `uncertainty`.
+/// A scenario's `source` (doc::ScenarioSource, core ScenarioSource): listed in the spec or drawn
+/// from `uncertainty`.
 inline constexpr std::array<std::string_view, 2> kScenarioSourceNames{"list", "uncertainty"};
 
-/// The result's `identification.mode` (doc::IdentificationMode).
+/// The result's `identification.mode` (doc::IdentificationMode, core IdentificationMode).
 inline constexpr std::array<std::string_view, 2> kIdentificationModeNames{"open_loop",
                                                                           "closed_loop"};
 
