@@ -707,6 +707,18 @@ TEST(ResultDocuments, ARealResultReadsBackAsItsValues) {
   EXPECT_EQ(back.pid.parallel.ki, zn.pid.parallel.ki);
   EXPECT_EQ(back.pi.standard.ti, zn.pi.standard.ti);
   EXPECT_EQ(back.p.standard.ti, kInf);
+  // The watch of a real experiment (ZN's result document), through the reader and back.
+  ehatune::ZieglerNicholsResult watched = zn;
+  watched.envelope_slope = 0.012;
+  watched.envelope_slope_resolution = 0.004;
+  watched.watch_seconds = 2.5;
+  const doc::ZieglerNichols read =
+      doc::ziegler_nichols_from_json(ehatune::wire::to_json(watched));
+  EXPECT_EQ(read.envelope_slope, 0.012);
+  EXPECT_EQ(read.envelope_slope_resolution, 0.004);
+  EXPECT_EQ(read.watch_seconds, 2.5);
+  EXPECT_EQ(ehatune::wire::to_core(read).watch_seconds, 2.5);
+  EXPECT_EQ(ehatune::wire::to_core(read).envelope_slope_resolution, 0.004);
 }
 
 TEST(EnumNames, EveryCoreNameIsTheTables) {

@@ -101,6 +101,8 @@ ZieglerNicholsResult to_core(const doc::ZieglerNichols& zn) {
   out.ku = zn.ku;
   out.tu = zn.tu;
   out.envelope_slope = zn.envelope_slope.value_or(0.0);
+  out.envelope_slope_resolution = zn.envelope_slope_resolution.value_or(0.0);
+  out.watch_seconds = zn.watch_seconds.value_or(0.0);
   const auto row = [](const doc::ZieglerNicholsRow& r) {
     ZieglerNicholsRow z;
     z.standard = to_core(r.standard);
