@@ -39,12 +39,12 @@ double plant_steps_per_job(const JobSpec& spec) {
     return ziegler_nichols_plant_steps(spec.simulation, spec.tuner.zn_max_watch);
   }
   // tuner.polish: at most its budget of evaluations more, each one as many runs as a swarm's.
-  const double polish = spec.tuner.polish
-                            ? static_cast<double>(spec.tuner.polish->evaluations) *
-                                  (has_scenarios(spec) ? static_cast<double>(scenario_count(spec))
-                                                       : 1.0) *
-                                  plant_steps_per_simulation(spec)
-                            : 0.0;
+  const double polish =
+      spec.tuner.polish
+          ? static_cast<double>(spec.tuner.polish->evaluations) *
+                (has_scenarios(spec) ? static_cast<double>(scenario_count(spec)) : 1.0) *
+                plant_steps_per_simulation(spec)
+          : 0.0;
   if (has_scenarios(spec)) {
     // Every evaluation and the final report run each scenario; the final run the nominal too.
     const double s = static_cast<double>(scenario_count(spec));
@@ -174,9 +174,8 @@ TuningOutcome run_tuning(const JobSpec& spec, const TuningControl& control) {
     out.history = std::move(pso.history);
     out.evaluations = pso.state.evaluations;
     const ControllerParams params =
-        pso.state.iteration > 0
-            ? problem.mapping().apply(problem.base(), polish.best_position(pso))
-            : problem.base();
+        pso.state.iteration > 0 ? problem.mapping().apply(problem.base(), polish.best_position(pso))
+                                : problem.base();
     out.swarm = std::move(pso.state);
     // The final run is not cancellable: a cancelled job still reports its best gains' response.
     out.best = simulate_params(spec, plant, params, std::nullopt);
