@@ -21,6 +21,7 @@
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/wire/result_json.hpp"
 #include "ehatune/wire/spec_error.hpp"
+#include "ehatune/wire/swarm_state_json.hpp"
 #include "serve_process.hpp"
 #include "server_test_support.hpp"
 #include "store_test_support.hpp"
@@ -266,7 +267,8 @@ TEST(RobustDeterminism, AResumedSwarmFinishesBitIdentically) {
   const json expected = without_elapsed(wire::to_json(whole, spec));
   for (const std::size_t k : {1u, 4u}) {
     TuningControl resume = on_threads(2);
-    resume.resume = states[k - 1];
+    // Through the checkpoint's JSON text, as the job manager stores it.
+    resume.resume = wire::swarm_state_from_json(json::parse(wire::to_json(states[k - 1]).dump()));
     const TuningOutcome rest = run_tuning(spec, resume);
     std::vector<json> earlier;
     for (std::size_t i = 0; i < k; ++i) {
