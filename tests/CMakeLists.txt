@@ -47,7 +47,8 @@ ehatune_add_test(test_result_json test_result_json.cpp LIBS ehatune::wire)
 ehatune_add_test(test_constraints test_constraints.cpp LIBS ehatune::wire)
 # Plant identification: replay bits, recovery of known parameters, determinism, spec/data
 # errors, a real server and the CLI (~20 s: short fits on a 0.3 s step experiment).
-ehatune_add_test(test_identification test_identification.cpp LIBS ehatune::server)
+ehatune_add_test(test_identification test_identification.cpp LIBS ehatune::server
+                 PkgConfig::HTTPLIB)
 target_compile_definitions(test_identification PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_identification ehatune)
 # Robust tuning over plant scenarios: per-scenario bits vs separate runs, aggregates, Latin

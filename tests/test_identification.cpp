@@ -24,7 +24,9 @@
 #include "ehatune/wire/result_json.hpp"
 #include "ehatune/wire/spec_error.hpp"
 #include "ehatune/wire/swarm_state_json.hpp"
+#include "serve_process.hpp"
 #include "server_test_support.hpp"
+#include "store_test_support.hpp"
 
 #ifndef EHATUNE_BINARY
 #error "EHATUNE_BINARY must name the ehatune executable"
@@ -512,6 +514,57 @@ TEST_F(IdentifyCli, TheServiceAnswers400ForBadDataAndPlantFromCopiesTheFittedPla
       run("submit " + test::quote(tuning) + " --plant-from " + next_id + " --output json" + url);
   EXPECT_EQ(none.exit_code, test::kBadUsage);
   EXPECT_NE(none.err.find("no fitted plant"), std::string::npos) << none.err;
+}
+
+// The real server on a database, killed with SIGKILL during an identification job: restarted, it
+// resumes from its last checkpoint and ends with the result `ehatune tune` prints, bit for bit.
+TEST(IdentifyServer, Kill9DuringTheFitResumesBitIdentically) {
+  JobSpec longer = base_spec();
+  longer.simulation.duration = 1.0;
+  longer.tuner.pso.particles = 16;
+  longer.tuner.pso.iterations = 40;
+  longer.data = data_of(experiment(longer, true_rig()), IdentificationMode::closed_loop, 0.01, 9);
+  const json spec = wire::to_json(longer);
+  test::TempDir dir;
+  const std::string spec_path = dir.file("spec.json");
+  test::write_bytes(spec_path, spec.dump());
+  test::EhatuneProcess tune({"tune", spec_path, "--quiet", "--threads", "1"});
+  const std::string out = tune.read_all();
+  ASSERT_EQ(tune.wait(), 0) << tune.log();
+  json expected = json::parse(out);
+  expected.erase("elapsed_seconds");
+
+  const std::string db = dir.file("jobs.db");
+  std::string id;
+  json seen;
+  {
+    test::ServeOnDatabase serve(db, {"--threads", "2"});
+    ASSERT_GT(serve.port(), 0) << serve.process().seen() << serve.process().log();
+    auto client = serve.client();
+    id = test::submit(client, spec);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    do {
+      seen = test::get_json(client, "/v1/jobs/" + id);
+      if (seen.at("progress").at("iteration").get<std::size_t>() >= 5) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    } while (std::chrono::steady_clock::now() < deadline);
+    serve.process().kill9();
+  }
+  ASSERT_EQ(seen.at("status"), "running") << seen.dump().substr(0, 400);
+  EXPECT_EQ(seen.at("progress").at("iterations"), 40);
+  EXPECT_TRUE(seen.at("best").at("gains").contains("kp"));  // the job's own gains
+
+  test::ServeOnDatabase serve(db, {"--threads", "2"});
+  ASSERT_GT(serve.port(), 0) << serve.process().seen() << serve.process().log();
+  EXPECT_NE(serve.process().seen().find("resumed 1"), std::string::npos) << serve.process().seen();
+  auto client = serve.client();
+  const json job = test::wait_until_finished(client, id);
+  ASSERT_EQ(job.at("status"), "succeeded") << job.dump().substr(0, 400);
+  json result = test::get_json(client, "/v1/jobs/" + id + "/result");
+  result.erase("elapsed_seconds");
+  EXPECT_EQ(result.at("identification"), expected.at("identification"));
+  EXPECT_EQ(result.at("history"), expected.at("history"));
+  EXPECT_EQ(result, expected);
 }
 
 }  // namespace
