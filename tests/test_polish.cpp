@@ -407,6 +407,27 @@ TEST(PolishedJob, CancelledDuringThePolishKeepsItsBestSoFar) {
   EXPECT_FALSE(o.recheck);
 }
 
+TEST(PolishedJob, RobustJobPolishesTheAggregateTheSwarmMinimised) {
+  // The polish runs on whatever Problem the swarm ran: here the mean over two plants.
+  const JobSpec spec = wire::parse_job_spec(json{
+      {"simulation", {{"duration", 0.2}}},
+      {"scenarios", {{{"M", 40}}, {{"M", 80}}}},
+      {"tuner",
+       {{"particles", 6}, {"iterations", 3}, {"seed", 4}, {"polish", {{"evaluations", 24}}}}}});
+  TuningControl one;
+  one.threads = 1;
+  const TuningOutcome a = run_tuning(spec, one);
+  TuningControl two;
+  two.threads = 2;
+  const TuningOutcome b = run_tuning(spec, two);
+  expect_same_outcome(a, b);
+  ASSERT_TRUE(a.polish && a.robust);
+  EXPECT_LE(a.polish->cost_after, a.polish->cost_before);
+  const json doc = wire::to_json(a, spec, {});
+  EXPECT_EQ(doc.at("cost"), doc.at("polish").at("cost_after"));  // the aggregate, polished
+  EXPECT_EQ(doc.at("aggregate").at("cost"), doc.at("polish").at("cost_after"));
+}
+
 // ---------------------------------------------------------------------------------------------
 // JSON
 
