@@ -238,7 +238,11 @@ TEST(Identify, BitIdenticalOverThreadCountsAndThroughAJsonCheckpoint) {
     const TuningOutcome other = identify(spec, threads);
     test::expect_same_state(*one.swarm, *other.swarm);
     test::expect_same_history(one.history, other.history);
-    EXPECT_EQ(wire::to_json(other, spec).dump().size(), wire::to_json(one, spec).dump().size());
+    json a = wire::to_json(one, spec);
+    json b = wire::to_json(other, spec);
+    a.erase("elapsed_seconds");
+    b.erase("elapsed_seconds");
+    EXPECT_EQ(a, b) << threads << " threads";
   }
   // Export after iteration 2 as JSON text, resume in a fresh run on another thread count.
   std::string checkpoint;
