@@ -175,8 +175,7 @@ TEST_F(CliRemote, TheResultTableShowsConstraintsScenariosPolishAndPhases) {
   EXPECT_NE(table.out.find("aggregate   worst of 2 scenarios: cost "), std::string::npos)
       << table.out;
   EXPECT_NE(table.out.find("{\"M\":40.0}"), std::string::npos) << table.out;
-  EXPECT_NE(table.out.find("{\"M\":80.0,\"beta\":500000000.0}"), std::string::npos)
-      << table.out;
+  EXPECT_NE(table.out.find("{\"M\":80.0,\"beta\":500000000.0}"), std::string::npos) << table.out;
 
   const std::string polished = write("polish.json", R"({"simulation": {"duration": 0.02},
       "tuner": {"particles": 3, "iterations": 2,

@@ -712,8 +712,7 @@ TEST(ResultDocuments, ARealResultReadsBackAsItsValues) {
   watched.envelope_slope = 0.012;
   watched.envelope_slope_resolution = 0.004;
   watched.watch_seconds = 2.5;
-  const doc::ZieglerNichols read =
-      doc::ziegler_nichols_from_json(ehatune::wire::to_json(watched));
+  const doc::ZieglerNichols read = doc::ziegler_nichols_from_json(ehatune::wire::to_json(watched));
   EXPECT_EQ(read.envelope_slope, 0.012);
   EXPECT_EQ(read.envelope_slope_resolution, 0.004);
   EXPECT_EQ(read.watch_seconds, 2.5);
@@ -798,8 +797,8 @@ TEST(ResultDocuments, RealRobustAndIdentificationResultsReadBack) {
   EXPECT_EQ(r.feasible, true);
 
   // Identification of M from a run of the rig itself (open loop: the command it applied).
-  const ehatune::JobSpec run = ehatune::wire::parse_job_spec(
-      json::parse(R"({"simulation": {"duration": 0.02}})"));
+  const ehatune::JobSpec run =
+      ehatune::wire::parse_job_spec(json::parse(R"({"simulation": {"duration": 0.02}})"));
   const ehatune::SimulationOutcome sim = ehatune::run_simulation(run);
   const json trace = ehatune::wire::trace_to_json(sim.result.trace);
   json spec = json::parse(R"({"simulation": {"duration": 0.02},

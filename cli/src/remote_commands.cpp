@@ -212,8 +212,8 @@ void print_result_extras(const client::TuningResult& r, std::ostream& out) {
     for (const client::ScenarioResult& sc : r.scenarios) {
       out << pad("", 12) << pad(std::to_string(sc.index), 4)
           << pad(std::string(client::to_string(sc.source)), 13)
-          << pad(std::string(client::to_string(sc.status)), 14)
-          << pad(number("%.8g", sc.cost), 15) << pad(number("%.6g", sc.metrics.rmse), 15)
+          << pad(std::string(client::to_string(sc.status)), 14) << pad(number("%.8g", sc.cost), 15)
+          << pad(number("%.6g", sc.metrics.rmse), 15)
           << pad(sc.feasible ? (*sc.feasible ? "yes" : "NO") : "-", 10)
           << (sc.plant.is_object() && !sc.plant.empty() ? sc.plant.dump() : "nominal") << "\n";
       for (const client::ConstraintResult& c : sc.constraints) {
@@ -227,8 +227,8 @@ void print_result_extras(const client::TuningResult& r, std::ostream& out) {
     const client::Polish& p = *r.polish;
     row("polish", p.method + ": cost " + number("%.8g", p.cost_before) + " -> " +
                       number("%.8g", p.cost_after) + " in " + std::to_string(p.evaluations) + "/" +
-                      std::to_string(p.budget) + " evaluations (stop: " +
-                      std::string(client::to_string(p.stop)) + ")");
+                      std::to_string(p.budget) +
+                      " evaluations (stop: " + std::string(client::to_string(p.stop)) + ")");
   }
   if (r.identification) {
     const client::Identification& id = *r.identification;

@@ -13,8 +13,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include "ehatune/client/sse.hpp"
 #include <httplib.h>
+#include "ehatune/client/sse.hpp"
 
 namespace ehatune::client {
 
@@ -501,7 +501,7 @@ Result<SimulationResult> Client::simulate(const json& spec) const {
 
 Result<ZieglerNichols> Client::ziegler_nichols(const json& spec) const {
   return typed<ZieglerNichols>(*settings_, post("/v1/ziegler-nichols", spec), {200},
-                                     ziegler_nichols_from_json);
+                               ziegler_nichols_from_json);
 }
 
 Result<json> Client::ready() const {

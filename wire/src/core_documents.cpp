@@ -31,12 +31,24 @@ std::string_view name(ControllerType value) {
 std::string_view name(StopReason value) {
   return enum_name(kStopReasonNames, value);
 }
-std::string_view name(TuningMethod value) { return enum_name(kTuningMethodNames, value); }
-std::string_view name(TuningPhase value) { return enum_name(kPhaseNames, value); }
-std::string_view name(PolishStep value) { return enum_name(kPolishStepNames, value); }
-std::string_view name(PolishStop value) { return enum_name(kPolishStopNames, value); }
-std::string_view name(Aggregate value) { return enum_name(kAggregateNames, value); }
-std::string_view name(ScenarioSource value) { return enum_name(kScenarioSourceNames, value); }
+std::string_view name(TuningMethod value) {
+  return enum_name(kTuningMethodNames, value);
+}
+std::string_view name(TuningPhase value) {
+  return enum_name(kPhaseNames, value);
+}
+std::string_view name(PolishStep value) {
+  return enum_name(kPolishStepNames, value);
+}
+std::string_view name(PolishStop value) {
+  return enum_name(kPolishStopNames, value);
+}
+std::string_view name(Aggregate value) {
+  return enum_name(kAggregateNames, value);
+}
+std::string_view name(ScenarioSource value) {
+  return enum_name(kScenarioSourceNames, value);
+}
 std::string_view name(IdentificationMode value) {
   return enum_name(kIdentificationModeNames, value);
 }

@@ -132,7 +132,7 @@ json to_json(const ZieglerNicholsResult& zn) {
 
 json to_json(const SimulationOutcome& o) {
   return json{
-      {"status", name(o.result.status)},  {"message", o.result.message},
+      {"status", name(o.result.status)},       {"message", o.result.message},
       {"time_reached", o.result.time_reached}, {"plant_steps", o.result.plant_steps},
       {"gains", gains_to_json(o.controller)},  {"cost", o.evaluation.cost},
       {"metrics", to_json(o.result.metrics)},  {"trace", trace_to_json(o.result.trace)},

@@ -1,7 +1,8 @@
 // A small lab tool on ehatune::client: submits a tuning job for the rig's SMC, follows it, and
 // prints the tuned gains. It needs only the installed client package (nlohmann-json and
-// cpp-httplib), no engine: the spec is a JSON document, the answers are plain values. Usage: lab_tool [URL] (default: EHATUNE_URL, else
-// http://127.0.0.1:8080). Exit status 0 when the job succeeded.
+// cpp-httplib), no engine: the spec is a JSON document, the answers are plain values. Usage:
+// lab_tool [URL] (default: EHATUNE_URL, else http://127.0.0.1:8080). Exit status 0 when the job
+// succeeded.
 
 #include <cstdio>
 #include <cstdlib>

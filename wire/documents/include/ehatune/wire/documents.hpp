@@ -134,8 +134,8 @@ struct PidGains {
 struct StandardGains {
   double kp = 0.0, ti = std::numeric_limits<double>::infinity(), td = 0.0;
 };
-/// The sliding-mode settings: surface slope lambda [1/s], switching gain k_s [V], boundary
-/// layer phi [m/s].
+/// The sliding-mode settings (docs/model.md "SMC"): reaching gain lambda, switching gain k_s [V],
+/// boundary layer phi of the tanh.
 struct SmcParams {
   double lambda = 0.0, k_s = 0.0, phi = 0.0;
 };
@@ -148,21 +148,22 @@ struct ControllerGains {
   std::optional<StandardGains> standard;  ///< absent when kp = 0
 };
 
-/// The metrics of one run (docs/model.md "Metrics").
+/// The metrics of one run (docs/model.md "Metrics"; e_k = x_r - x_p at the control instants,
+/// T_c the control period).
 struct Metrics {
-  double rmse = 0.0;                 ///< [m]
-  double iae = 0.0;                  ///< [m s]
-  double ise = 0.0;                  ///< [m^2 s]
-  double itae = 0.0;                 ///< [m s^2]
-  double max_abs_error = 0.0;        ///< [m]
-  double control_effort = 0.0;       ///< \int u^2 dt [V^2 s]
-  double chattering = 0.0;           ///< mean |du| per control period [V]
-  double saturation_fraction = 0.0;  ///< of the samples, [0, 1]
-  std::size_t samples = 0;
-  std::optional<double> overshoot;           ///< [%] (step references only)
-  std::optional<double> rise_time;           ///< [s]
-  std::optional<double> settling_time;       ///< [s]
-  std::optional<double> steady_state_error;  ///< [m]
+  double rmse = 0.0;                         ///< sqrt(mean e_k^2) [m]
+  double iae = 0.0;                          ///< sum |e_k| T_c [m s]
+  double ise = 0.0;                          ///< sum e_k^2 T_c [m^2 s]
+  double itae = 0.0;                         ///< sum t_k |e_k| T_c [m s^2]
+  double max_abs_error = 0.0;                ///< max |e_k| [m]
+  double control_effort = 0.0;               ///< sum u_k^2 T_c [V^2 s]
+  double chattering = 0.0;                   ///< sum |u_k - u_(k-1)| [V]
+  double saturation_fraction = 0.0;          ///< share of samples with |u_unsat| >= u_max [-]
+  std::size_t samples = 0;                   ///< N, the samples taken
+  std::optional<double> overshoot;           ///< [%] (step references only; JSON "overshoot")
+  std::optional<double> rise_time;           ///< 10 % -> 90 % of the step [s]
+  std::optional<double> settling_time;       ///< last entry into the 2 % band, from t0 [s]
+  std::optional<double> steady_state_error;  ///< mean e_k over the last 10 % of samples [m]
 
   [[nodiscard]] bool has_step_metrics() const {
     return overshoot || rise_time || settling_time || steady_state_error;
