@@ -52,11 +52,12 @@ ehatune_add_test(test_identification test_identification.cpp LIBS ehatune::serve
 target_compile_definitions(test_identification PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_identification ehatune)
 # Robust tuning over plant scenarios: per-scenario bits vs separate runs, aggregates, Latin
-# hypercube, threads/resume, bad specs through the server, one kill -9 of the real server (~15 s).
+# hypercube, threads/resume, bad specs through the server, one kill -9 of the real server (~10 s).
 ehatune_add_test(test_robust_tuning test_robust_tuning.cpp
                  LIBS ehatune::server ehatune::wire PkgConfig::HTTPLIB SINGLE_PROCESS)
 target_compile_definitions(test_robust_tuning PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_robust_tuning ehatune)
+set_tests_properties(test_robust_tuning PROPERTIES TIMEOUT 180)
 # Runs the real binary on temporary spec files.
 ehatune_add_test(test_cli test_cli.cpp LIBS ehatune::wire)
 target_compile_definitions(test_cli PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>"

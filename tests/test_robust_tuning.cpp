@@ -18,6 +18,7 @@
 
 #include "bitwise_equality.hpp"
 #include "ehatune/core/robust.hpp"
+#include "ehatune/wire/documents.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
 #include "ehatune/wire/result_json.hpp"
 #include "ehatune/wire/spec_error.hpp"
@@ -147,6 +148,14 @@ TEST_P(RobustAggregate, PerScenarioCostsAreSeparateRunsAndTheCostTheirAggregate)
   }());
   EXPECT_EQ(result.at("metrics"), wire::to_json(nominal.result.metrics));
   EXPECT_EQ(result.at("trace"), wire::trace_to_json(nominal.result.trace));
+  // The client's reader (wire/documents) reads the same numbers back.
+  const wire::doc::TuningResult read = wire::doc::tuning_result_from_json(result);
+  ASSERT_TRUE(read.aggregate.has_value());
+  EXPECT_EQ(bits(read.aggregate->cost), bits(expected));
+  EXPECT_EQ(read.aggregate->count, 3u);
+  ASSERT_EQ(read.scenarios.size(), 3u);
+  for (std::size_t s = 0; s < 3; ++s) EXPECT_EQ(bits(read.scenarios[s].cost), bits(costs[s]));
+  EXPECT_EQ(bits(read.cost), bits(expected));
   // The normalised spec keeps the scenarios and reads back to itself.
   const json normalised = wire::to_json(spec);
   EXPECT_EQ(normalised.at("scenarios").size(), 3u);
