@@ -544,7 +544,10 @@ void check_consistency(const JobSpec& s, const JobLimits& limits) {
     }
     if (plant_steps_per_job(s) > limits.max_plant_steps_per_job) {
       fail("over_limit", "/tuner/iterations",
-           "particles x iterations x duration / step = " + format_number(plant_steps_per_job(s)) +
+           std::string(s.scenarios.empty() && s.uncertainty.samples == 0
+                           ? "particles x iterations"
+                           : "particles x iterations x scenarios") +
+               " x duration / step = " + format_number(plant_steps_per_job(s)) +
                " plant steps exceeds the job limit of " +
                format_number(limits.max_plant_steps_per_job));
     }
