@@ -108,8 +108,9 @@ ehatune_add_test(test_job_resume test_job_resume.cpp LIBS ehatune::server PkgCon
 # A store that refuses writes while the service runs: health, parked jobs, recovery.
 ehatune_add_test(test_store_outage test_store_outage.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 # The HTTP front (issue 9): 300 followers + 100 half-open connections, the limits and their
-# answers, keep-alive, ETag/304, reads while the store is stuck, SIGTERM with an open stream
-# (about 2 s in all).
+# answers, keep-alive, ETag/304, reads while the store is stuck, history pages and events spliced
+# byte for byte (also after a restart resumed the job), worker-nice idle, SIGTERM with an open
+# stream (about 3 s in all).
 ehatune_add_test(test_http_front test_http_front.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 target_compile_definitions(test_http_front PRIVATE EHATUNE_BINARY="$<TARGET_FILE:ehatune>")
 add_dependencies(test_http_front ehatune)
