@@ -13,6 +13,7 @@
 #include <cstring>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <set>
 #include <thread>
 
@@ -170,6 +171,36 @@ INSTANTIATE_TEST_SUITE_P(Aggregates, RobustAggregate,
                            return param_info.param.method +
                                   std::to_string(static_cast<int>(param_info.param.alpha * 10));
                          });
+
+TEST(RobustProblem, LanesOfCandidateScenarioPairsMatchTheScalarPathBitForBit) {
+  JobSpec spec = wire::parse_job_spec(three_scenarios({{"aggregate", "worst"}}));
+  spec.objective.constraints = {Constraint{Metric::overshoot, true, 2.0}};
+  const RobustTuningProblem problem = make_robust_problem(spec);
+  EXPECT_EQ(problem.preferred_batch(), lane_group_width() / std::gcd(lane_group_width(), 3));
+  const SearchBox box = problem.mapping().box();
+  Rng rng(5, 0);
+  const std::size_t n = 7;
+  std::vector<double> xs;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t d = 0; d < box.dimension(); ++d)
+      xs.push_back(rng.uniform(box.lower[d], box.upper[d]));
+  }
+  std::vector<Evaluation> lanes(n);
+  problem.evaluate_batch(xs, lanes, CancelToken{});
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::span<const double> x(xs.data() + i * box.dimension(), box.dimension());
+    const Evaluation scalar = problem.evaluate(x);
+    EXPECT_EQ(bits(lanes[i].cost), bits(scalar.cost)) << i;
+    EXPECT_EQ(bits(lanes[i].violation), bits(scalar.violation)) << i;
+    EXPECT_EQ(lanes[i].status, scalar.status) << i;
+    EXPECT_EQ(lanes[i].plant_steps, scalar.plant_steps) << i;
+    // Violation and plant steps are the scenarios' sums, the cost their max.
+    const std::vector<Evaluation> per = problem.evaluate_scenarios(x);
+    EXPECT_EQ(bits(scalar.violation), bits(per[0].violation + per[1].violation + per[2].violation));
+    EXPECT_EQ(scalar.plant_steps, per[0].plant_steps + per[1].plant_steps + per[2].plant_steps);
+    EXPECT_EQ(bits(scalar.cost), bits(std::max({per[0].cost, per[1].cost, per[2].cost})));
+  }
+}
 
 TEST(Aggregate, CvarTakesTheCeilOfAlphaSLargest) {
   const std::vector<double> c{1.0, 5.0, 3.0, 4.0, 2.0, 6.0, 0.5, 7.0, 8.0, 9.0};
