@@ -61,7 +61,7 @@ void BM_RecordIteration(benchmark::State& state) {
       swarm.evaluations += particles;
       report.iteration = swarm.iteration;
       report.evaluations = swarm.evaluations;
-      update.entry = wire::to_json(report, mapping);
+      update.entry = server::make_history_entry(report.iteration, wire::to_json(report, mapping));
       update.progress = server::JobProgress{swarm.iteration, 10'000, swarm.evaluations};
       store->record_iteration(id, update, swarm);
       if (swarm.iteration == 9'999) state.SkipWithError("out of iterations");
