@@ -350,6 +350,31 @@ TEST_F(CliTest, TuneSmallPsoIsDeterministicAcrossThreads) {
   EXPECT_EQ(without_elapsed(a).dump(), without_elapsed(b).dump());
 }
 
+TEST_F(CliTest, TuneProgressCountsPolishStepsAfterTheSwarm) {
+  // Polish entries continue the iteration numbers past the swarm's budget: the log says
+  // "polish step k" (the first and every tenth), not "iteration 4/3", 5/3, ...
+  // (0.1 s: long enough that the simplex's points differ in cost, so it does not converge at once.)
+  const std::string spec = write("polish.json", R"({"simulation": {"duration": 0.1},
+      "tuner": {"particles": 4, "iterations": 3,
+                "polish": {"method": "nelder_mead", "evaluations": 40}}})");
+  const RunResult r = run("tune " + quote(spec) + " --threads 1");
+  ASSERT_EQ(r.exit_code, kOk) << r.err;
+  const json result = stdout_json(r);
+  const std::size_t polish_entries = result["history"].size() - 3;
+  ASSERT_GE(polish_entries, 10U) << result["history"].dump();
+  EXPECT_NE(r.err.find("iteration 3/3"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("iteration 4/3"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("tune polish step 1  gbest "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("tune polish step 10  gbest "), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("polish step 2 "), std::string::npos) << r.err;
+  // The summary counts both.
+  const std::string summary = "tune succeeded: 3/3 iterations + " +
+                              std::to_string(polish_entries) + " polish steps, " +
+                              std::to_string(result["evaluations"].get<std::size_t>()) +
+                              " evaluations";
+  EXPECT_NE(r.err.find(summary), std::string::npos) << r.err;
+}
+
 TEST_F(CliTest, TuneZieglerNicholsReportsKuAndTu) {
   const RunResult r =
       run("tune " + quote(write("zn.json", R"({"tuner": {"method": "ziegler_nichols"}})")));

@@ -85,6 +85,10 @@ void ProgressDisplay::iteration(const client::IterationProgress& p) {
   }
   last_iteration_ = p.iteration;
   last_gbest_ = p.gbest_cost;
+  if (p.phase == client::Phase::polish) {
+    polish_step(p);
+    return;
+  }
   const bool last = p.iteration >= total_;
   if (terminal_) {
     // At most 20 redraws a second, but always the first and the last.
@@ -99,6 +103,24 @@ void ProgressDisplay::iteration(const client::IterationProgress& p) {
     out_ << id_ << " iteration "
          << progress_text(p.iteration, total_, p.gbest_cost, eta(p.iteration)) << "\n"
          << std::flush;
+  }
+}
+
+void ProgressDisplay::polish_step(const client::IterationProgress& p) {
+  // Polish entries continue the iteration count past the swarm's budget: the bar stays full and
+  // the line counts Nelder-Mead steps instead (at most 20 redraws a second; on a log the first
+  // step and every tenth).
+  if (polish_first_iteration_ == 0) polish_first_iteration_ = p.iteration;
+  const std::size_t step = p.iteration - polish_first_iteration_ + 1;
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "polish step %zu  gbest %.8g", step, p.gbest_cost);
+  if (terminal_) {
+    const auto now = Clock::now();
+    if (step != 1 && now - last_draw_ < std::chrono::milliseconds(50)) return;
+    last_draw_ = now;
+    draw(bar(total_, total_, 20) + buf);
+  } else if (step == 1 || step % 10 == 0) {
+    out_ << id_ << " " << buf << "\n" << std::flush;
   }
 }
 
@@ -131,8 +153,15 @@ void ProgressDisplay::finish(const client::JobInfo& job) {
 void ProgressDisplay::finish(const ProgressSummary& s) {
   break_line();
   char buf[64];
-  out_ << id_ << " " << s.status << ": " << s.iteration << "/" << s.iterations << " iterations, "
-       << s.evaluations << " evaluations";
+  if (polish_first_iteration_ != 0 && s.iteration >= polish_first_iteration_) {
+    // The swarm's iterations, then the polish's steps (its entries continue the count).
+    out_ << id_ << " " << s.status << ": " << polish_first_iteration_ - 1 << "/" << s.iterations
+         << " iterations + " << s.iteration - polish_first_iteration_ + 1 << " polish steps, "
+         << s.evaluations << " evaluations";
+  } else {
+    out_ << id_ << " " << s.status << ": " << s.iteration << "/" << s.iterations << " iterations, "
+         << s.evaluations << " evaluations";
+  }
   if (s.best_cost) {
     std::snprintf(buf, sizeof buf, "%.8g", *s.best_cost);
     out_ << ", gbest " << buf;

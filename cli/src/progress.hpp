@@ -55,6 +55,8 @@ class ProgressDisplay {
 
  private:
   void draw(const std::string& line);
+  /// A history entry of the Nelder-Mead polish (phase "polish").
+  void polish_step(const client::IterationProgress& p);
   [[nodiscard]] std::optional<double> eta(std::size_t iteration) const;
 
   using Clock = std::chrono::steady_clock;
@@ -70,6 +72,7 @@ class ProgressDisplay {
   Clock::time_point last_draw_{};
   std::size_t last_iteration_ = 0;
   double last_gbest_ = 0.0;
+  std::size_t polish_first_iteration_ = 0;  ///< iteration of the first polish entry (0: none yet)
 };
 
 }  // namespace ehatune::cli

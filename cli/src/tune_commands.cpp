@@ -45,6 +45,9 @@ int tune_command(const Arguments& a, std::ostream& out, std::ostream& err) {
       p.total_iterations = spec.tuner.pso.iterations;
       p.evaluations = r.evaluations;
       p.gbest_cost = r.gbest_cost;
+      if (r.phase) {
+        p.phase = *r.phase == TuningPhase::polish ? client::Phase::polish : client::Phase::pso;
+      }
       display.iteration(p);
     };
   }
