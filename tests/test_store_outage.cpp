@@ -6,6 +6,9 @@
 // refuses on demand, as SQLITE_FULL would.
 
 #include <atomic>
+#include <condition_variable>
+#include <future>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -271,6 +274,117 @@ TEST(StoreOutage, OverHttpReadyzMetricsAndTheJobTellOfItAndNewJobsGet503) {
   const std::string after = client.Get("/metrics")->body;
   EXPECT_NE(after.find("\nehatune_store_writable 1\n"), std::string::npos) << after;
   EXPECT_NE(after.find("\nehatune_jobs_waiting_for_store 0\n"), std::string::npos);
+}
+
+/// A durable store whose first finish() after arm() waits until release(): a job's end, or a
+/// cancellation, stuck in its write (a slow fsync, a stalled disk).
+class StuckFinishStore final : public server::ForwardingJobStore {
+ public:
+  using ForwardingJobStore::ForwardingJobStore;
+  void finish(std::string_view id, const server::JobOutcome& outcome) override {
+    {
+      std::unique_lock lock(mutex_);
+      if (armed_ && stuck_.empty()) {
+        stuck_ = std::string(id);
+        changed_.notify_all();
+        changed_.wait(lock, [&] { return !armed_; });
+      }
+    }
+    ForwardingJobStore::finish(id, outcome);
+  }
+  void arm() {
+    const std::lock_guard lock(mutex_);
+    armed_ = true;
+    stuck_.clear();
+  }
+  /// The id of the job whose finish is stuck (empty if none got stuck within 60 s).
+  std::string wait_stuck() {
+    std::unique_lock lock(mutex_);
+    changed_.wait_for(lock, 60s, [&] { return !stuck_.empty(); });
+    return stuck_;
+  }
+  void release() {
+    const std::lock_guard lock(mutex_);
+    armed_ = false;
+    changed_.notify_all();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  bool armed_ = false;
+  std::string stuck_;
+};
+
+TEST(StoreOutage, ReadsSubmissionsAndCancelsAnswerWhileAFinishOrACancelIsStuckInTheStore) {
+  TempDir dir;
+  auto owned = std::make_unique<StuckFinishStore>(
+      server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
+  StuckFinishStore& disk = *owned;
+  server::ServiceOptions options;
+  options.store = std::move(owned);
+  server::ServerConfig config = test_config();
+  config.max_running_jobs = 1;  // a second job waits in the queue
+  TestServer server(config, std::move(options));
+  struct Release {
+    StuckFinishStore& disk;
+    ~Release() { disk.release(); }  // a failed check does not leave a write stuck
+  } release_at_exit{disk};
+  auto client = server.client();
+  const auto answers = [&](const std::string& path, int status) {
+    const auto r = client.Get(path.c_str());
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, status) << path << ": " << r->body;
+  };
+
+  // A job's end stuck in the store: it stays running; reads, /readyz, a submission (which
+  // queues behind it) and the cancellation of that queued job all answer meanwhile.
+  disk.arm();
+  const std::string ending = submit(client, small_spec(2, 2, 0.01));
+  ASSERT_EQ(disk.wait_stuck(), ending);
+  const std::string queued = submit(client, small_spec(2, 2, 0.01));
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + ending).at("status"), "running");
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + queued).at("status"), "queued");
+  for (const std::string& path : {std::string("/healthz"), std::string("/readyz"),
+                                  std::string("/metrics"), "/v1/jobs/" + ending + "/history"}) {
+    answers(path, 200);
+  }
+  const auto cancelled = client.Delete(("/v1/jobs/" + queued).c_str());
+  ASSERT_TRUE(cancelled);
+  EXPECT_EQ(cancelled->status, 200) << cancelled->body;
+  EXPECT_EQ(json::parse(cancelled->body).at("status"), "cancelled");
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + ending).at("status"), "running");  // still stuck
+  disk.release();
+  EXPECT_EQ(wait_until_finished(client, ending).at("status"), "succeeded");
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + queued).at("status"), "cancelled");
+
+  // A cancellation of a queued job stuck in the store: the job stays queued (no runner takes
+  // it), and reads, /readyz and a submission answer meanwhile.
+  const std::string long_job = submit(client, small_spec(2, 10000, 0.01));
+  wait_for_job(client, long_job, [](const json& j) { return j.at("status") == "running"; });
+  const std::string waiting = submit(client, small_spec(2, 2, 0.01));
+  disk.arm();
+  auto cancel = std::async(std::launch::async, [&] {
+    httplib::Client c = server.client();
+    const auto r = c.Delete(("/v1/jobs/" + waiting).c_str());
+    return r ? r->status : 0;
+  });
+  const Release release_cancel{disk};
+  ASSERT_EQ(disk.wait_stuck(), waiting);
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + waiting).at("status"), "queued");
+  answers("/readyz", 200);
+  answers("/v1/jobs/" + long_job, 200);
+  const std::string later = submit(client, small_spec(2, 2, 0.01));
+  EXPECT_EQ(cancel.wait_for(0s), std::future_status::timeout) << "the cancellation did not wait";
+  disk.release();
+  EXPECT_EQ(cancel.get(), 200);
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + waiting).at("status"), "cancelled");
+  const auto stop = client.Delete(("/v1/jobs/" + long_job).c_str());
+  ASSERT_TRUE(stop);
+  EXPECT_EQ(stop->status, 202) << stop->body;
+  EXPECT_EQ(wait_until_finished(client, long_job).at("status"), "cancelled");
+  EXPECT_EQ(wait_until_finished(client, later).at("status"), "succeeded");
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + waiting).at("progress").at("iteration"), 0);
 }
 
 TEST(StoreOutage, RetryDelaysThatCannotWorkAreRefusedWithTheirValues) {

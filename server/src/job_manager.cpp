@@ -9,11 +9,13 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <exception>
 #include <map>
 #include <mutex>
 #include <set>
 #include <thread>
 #include <unordered_map>
+#include <utility>
 
 #include "ehatune/wire/identify_json.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
@@ -56,12 +58,20 @@ struct JobManager::Impl {
   std::unique_ptr<HealthTrackingStore> store;
   std::unique_ptr<tbb::global_control> pool_limit;
 
-  // Queue, running set, acceptance. Lock order: submit_mutex, this mutex, then the store's.
-  // A submission's insert runs outside it; the runners' and cancellations' writes still run
-  // under it. Readers never take it: they read `view` (below), the summary cache or the store's
-  // read path (its own connections).
+  // Queue, running set, acceptance. Lock order: submit_mutex, transition_mutex, this mutex,
+  // then the store's. The transitions a store write makes (a submission's insert, a runner's
+  // end-of-job finish or suspend, a cancellation of a queued or parked job, the store watcher's
+  // probe and rewinds) are decided under it and written outside it; what they change is
+  // published under it afterwards. Readers never take it: they read `view` (below), the summary
+  // cache or the store's read path (its own connections).
   mutable std::mutex mutex;
   std::mutex submit_mutex;  ///< serialises submissions, across their store insert (see submit)
+  /// Serialises cancellations of queued and parked jobs with the store watcher's take-up of the
+  /// parked jobs, across their store writes: a parked job is cancelled or taken up, never both.
+  std::mutex transition_mutex;
+  /// A queued job whose cancellation is being written (under transition_mutex): runners pass
+  /// over it, and a shutdown leaves its finish to the cancellation. Under `mutex`.
+  std::string cancelling;
   std::condition_variable work_ready;
   std::deque<QueuedJob> queue;
   std::deque<QueuedJob> parked;  ///< interrupted by a refused write (see Store outages)
@@ -209,34 +219,45 @@ struct JobManager::Impl {
       std::optional<SwarmState> swarm;
       bool store_failed = false;
       JobOutcome outcome = run_job(job, token, swarm, store_failed);
+      // The end of the job is decided under the lock and written outside it: the job stays in
+      // `running` until the write is done, so a cancellation meanwhile asks a running job (as
+      // it would have a moment earlier) and a shutdown meanwhile finds it still running.
+      bool suspend = false;
+      bool lost_it = false;
       {
         const std::lock_guard lock(mutex);
-        const bool suspend = suspending && outcome.status == JobStatus::cancelled &&
-                             !user_cancelled.contains(job.id);
-        // A durable store that refused a write during the job, or its end, keeps the job as
-        // it last recorded it (running, resumable from its checkpoint): parked until the store
-        // writes again.
-        bool park_it = store_failed;
-        try {
-          if (lost.erase(job.id) > 0) {
-            // Its lease is gone (job_leases.hpp): another replica has it; nothing is written.
-          } else if (!store_failed && suspend) {
-            store->suspend(job.id, swarm);  // stays running; the next start resumes it
-          } else if (!store_failed) {
-            store->finish(job.id, outcome);
-          }
-        } catch (const StoreError&) {
-          park_it = store->durable();
-        } catch (...) {
-          // Not the store's refusal (a bug): the job stays as it last recorded it, and the
-          // runner carries on with the next job.
+        suspend = suspending && outcome.status == JobStatus::cancelled &&
+                  !user_cancelled.contains(job.id);
+        lost_it = lost.contains(job.id);
+      }
+      // A durable store that refused a write during the job, or its end, keeps the job as
+      // it last recorded it (running, resumable from its checkpoint): parked until the store
+      // writes again.
+      bool park_it = store_failed;
+      try {
+        if (lost_it) {
+          // Its lease is gone (job_leases.hpp): another replica has it; nothing is written.
+        } else if (!store_failed && suspend) {
+          store->suspend(job.id, swarm);  // stays running; the next start resumes it
+        } else if (!store_failed) {
+          store->finish(job.id, outcome);
         }
+      } catch (const StoreError&) {
+        park_it = store->durable();
+      } catch (...) {
+        // Not the store's refusal (a bug, or a lease lost during the write): the job stays as
+        // it last recorded it, and the runner carries on with the next job.
+      }
+      {
+        const std::lock_guard lock(mutex);
+        // A lease lost during the write: another replica has the job, it is not parked here.
+        if (lost.erase(job.id) > 0) park_it = false;
         if (park_it) park(job);
-        if (shared && !park_it) shared->release(job.id);  // a no-op once finished
         running.erase(job.id);
         if (!park_it) user_cancelled.erase(job.id);
         publish();
       }
+      if (shared && !park_it) shared->release(job.id);  // a no-op once finished; never throws
       bump(job.id);
     }
   }
@@ -251,13 +272,15 @@ struct JobManager::Impl {
   /// that doubles every time; takes the parked jobs up once the store writes.
   void store_watcher_loop() {
     std::chrono::milliseconds delay = options.store_retry;
-    std::unique_lock lock(mutex);
     for (;;) {
-      store_retry_wake.wait_for(lock, delay, [&] { return !accepting; });
-      if (!accepting) return;
-      if (parked.empty() && store->health().writable) {
-        delay = options.store_retry;
-        continue;
+      {
+        std::unique_lock lock(mutex);
+        store_retry_wake.wait_for(lock, delay, [&] { return !accepting; });
+        if (!accepting) return;
+        if (parked.empty() && store->health().writable) {
+          delay = options.store_retry;
+          continue;
+        }
       }
       try {
         unpark();
@@ -272,30 +295,65 @@ struct JobManager::Impl {
 
   /// Probes the store, then rewinds each parked job to its last checkpoint and queues it ahead of
   /// the waiting jobs, in the order they were parked. Throws StoreError when the store still
-  /// refuses (the jobs not yet taken up stay parked). Under `mutex`.
+  /// refuses (the jobs not yet taken up stay parked). The store is written outside `mutex`
+  /// (under transition_mutex, so no cancellation takes a parked job meanwhile); the jobs
+  /// rewound are then queued at once under it. After a shutdown began they stay parked (running
+  /// in the store, resumed at the next start).
   void unpark() {
+    const std::lock_guard transition(transition_mutex);
     store->probe_write();
-    std::size_t placed = 0;
-    while (!parked.empty()) {
-      QueuedJob& job = parked.front();
-      ResumePoint point;
+    std::vector<std::string> ids;
+    {
+      const std::lock_guard lock(mutex);
+      for (const QueuedJob& p : parked) ids.push_back(p.id);
+    }
+    std::vector<std::pair<std::string, ResumePoint>> rewound;
+    std::vector<std::string> gone;
+    std::exception_ptr failure;
+    for (const std::string& id : ids) {
       try {
-        point = store->rewind(job.id);
+        rewound.emplace_back(id, store->rewind(id));
       } catch (const LeaseLost&) {
         // Another replica took it over while it was parked.
-        shared->release(job.id);
-        parked.pop_front();
-        continue;
+        gone.push_back(id);
+        shared->release(id);  // never throws
+      } catch (...) {
+        failure = std::current_exception();  // the jobs from here on stay parked
+        break;
       }
-      job.resume = std::move(point.swarm);
-      job.history = std::move(point.history);
-      job.elapsed_before = point.elapsed_seconds;
-      queue.insert(queue.begin() + static_cast<std::ptrdiff_t>(placed++), std::move(job));
-      parked.pop_front();
-      work_ready.notify_one();
+    }
+    {
+      const std::lock_guard lock(mutex);
+      const auto parked_job = [&](const std::string& id) {
+        return std::find_if(parked.begin(), parked.end(),
+                            [&](const QueuedJob& q) { return q.id == id; });
+      };
+      for (const std::string& id : gone) {
+        if (const auto p = parked_job(id); p != parked.end()) parked.erase(p);
+      }
+      std::size_t placed = 0;
+      for (auto& [id, point] : rewound) {
+        const auto p = parked_job(id);
+        if (!accepting || p == parked.end()) continue;
+        QueuedJob job = std::move(*p);
+        parked.erase(p);
+        job.resume = std::move(point.swarm);
+        job.history = std::move(point.history);
+        job.elapsed_before = point.elapsed_seconds;
+        queue.insert(queue.begin() + static_cast<std::ptrdiff_t>(placed++), std::move(job));
+      }
       publish();
     }
+    work_ready.notify_all();
     bump();
+    if (failure) std::rethrow_exception(failure);
+  }
+
+  /// The first queued job a runner may take: not one whose cancellation is being written.
+  /// Under `mutex`.
+  std::deque<QueuedJob>::iterator next_queued() {
+    return std::find_if(queue.begin(), queue.end(),
+                        [&](const QueuedJob& q) { return q.id != cancelling; });
   }
 
   /// Takes the next job into `job`: from the queue, or with a shared store, claimed from it
@@ -303,19 +361,20 @@ struct JobManager::Impl {
   /// finds the jobs of a replica whose leases ran out). False when shutting down. Under `lock`.
   bool next_job(std::unique_lock<std::mutex>& lock, QueuedJob& job) {
     if (!shared) {
-      work_ready.wait(lock, [&] { return !accepting || !queue.empty(); });
-      if (queue.empty()) return false;
-      job = std::move(queue.front());
-      queue.pop_front();
+      work_ready.wait(lock, [&] { return !accepting || next_queued() != queue.end(); });
+      const auto next = next_queued();
+      if (next == queue.end()) return false;
+      job = std::move(*next);
+      queue.erase(next);
       return true;
     }
     const auto poll = std::clamp(shared->lease_duration() / 4, std::chrono::milliseconds(100),
                                  std::chrono::milliseconds(1000));
     for (;;) {
       if (!accepting) return false;
-      if (!queue.empty()) {
-        job = std::move(queue.front());
-        queue.pop_front();
+      if (const auto next = next_queued(); next != queue.end()) {
+        job = std::move(*next);
+        queue.erase(next);
         return true;
       }
       const std::uint64_t seen = claim_hint;
@@ -669,56 +728,82 @@ std::optional<std::string> JobManager::result_text(const std::string& id) const 
 }
 
 CancelResult JobManager::cancel(const std::string& id) {
-  CancelResult result = CancelResult::not_found;
+  // A queued or parked job's cancellation is written outside the manager's lock: the job is
+  // found under it (a queued one is marked `cancelling`, which runners pass over), written
+  // cancelled, then removed under it. transition_mutex keeps other cancellations and the store
+  // watcher's take-up off it meanwhile.
+  const std::lock_guard transition(impl_->transition_mutex);
+  enum class Found { elsewhere, queued, parked, running };
+  Found found = Found::elsewhere;
   {
     const std::lock_guard lock(impl_->mutex);
-    auto& queue = impl_->queue;
-    const auto queued =
-        std::find_if(queue.begin(), queue.end(), [&](const QueuedJob& q) { return q.id == id; });
-    if (queued != queue.end()) {
-      JobOutcome out;
-      out.status = JobStatus::cancelled;
-      out.stop_reason = std::string(to_string(StopReason::cancelled));
-      out.finished_at = now();
-      impl_->store->finish(id, out);  // first: a store that cannot write leaves the job queued
-      queue.erase(queued);
-      result = CancelResult::cancelled;
-    } else if (const auto p = std::find_if(impl_->parked.begin(), impl_->parked.end(),
-                                           [&](const QueuedJob& q) { return q.id == id; });
-               p != impl_->parked.end()) {
-      JobOutcome out;
-      out.status = JobStatus::cancelled;
-      out.stop_reason = std::string(to_string(StopReason::cancelled));
-      out.finished_at = now();
-      impl_->store->finish(id, out);  // throws StoreError while the store still refuses
-      impl_->parked.erase(p);
-      impl_->user_cancelled.erase(id);
-      result = CancelResult::cancelled;
+    const auto is_it = [&](const QueuedJob& q) { return q.id == id; };
+    if (std::find_if(impl_->queue.begin(), impl_->queue.end(), is_it) != impl_->queue.end()) {
+      found = Found::queued;
+      impl_->cancelling = id;
+    } else if (std::find_if(impl_->parked.begin(), impl_->parked.end(), is_it) !=
+               impl_->parked.end()) {
+      found = Found::parked;
     } else if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
       impl_->store->mark_cancel_requested(id);
       impl_->user_cancelled.insert(id);
       it->second.cancel();
-      result = CancelResult::requested;
-    } else if (impl_->shared) {
-      // Queued in the shared store, or running on another replica.
-      switch (impl_->shared->request_cancel(id)) {
-        case RemoteCancel::not_found:
-          result = CancelResult::not_found;
-          break;
-        case RemoteCancel::cancelled:
-          result = CancelResult::cancelled;
-          break;
-        case RemoteCancel::requested:
-          result = CancelResult::requested;
-          break;
-        case RemoteCancel::already_finished:
-          result = CancelResult::already_finished;
-          break;
-      }
-    } else if (impl_->store->find(id)) {
-      result = CancelResult::already_finished;
+      found = Found::running;
     }
-    impl_->publish();
+  }
+  CancelResult result = CancelResult::not_found;
+  if (found == Found::queued || found == Found::parked) {
+    JobOutcome out;
+    out.status = JobStatus::cancelled;
+    out.stop_reason = std::string(to_string(StopReason::cancelled));
+    out.finished_at = now();
+    try {
+      // First: a store that cannot write leaves the job queued (or parked); a parked job's
+      // store still refusing throws StoreError.
+      impl_->store->finish(id, out);
+    } catch (...) {
+      {
+        const std::lock_guard lock(impl_->mutex);
+        impl_->cancelling.clear();
+      }
+      impl_->work_ready.notify_all();
+      throw;
+    }
+    {
+      const std::lock_guard lock(impl_->mutex);
+      const auto is_it = [&](const QueuedJob& q) { return q.id == id; };
+      if (found == Found::queued) {
+        impl_->cancelling.clear();
+        const auto q = std::find_if(impl_->queue.begin(), impl_->queue.end(), is_it);
+        if (q != impl_->queue.end()) impl_->queue.erase(q);  // gone if a shutdown cleared it
+      } else {
+        const auto p = std::find_if(impl_->parked.begin(), impl_->parked.end(), is_it);
+        if (p != impl_->parked.end()) impl_->parked.erase(p);
+        impl_->user_cancelled.erase(id);
+      }
+      impl_->publish();
+    }
+    result = CancelResult::cancelled;
+  } else if (found == Found::running) {
+    result = CancelResult::requested;
+  } else if (impl_->shared) {
+    // Queued in the shared store, or running on another replica.
+    switch (impl_->shared->request_cancel(id)) {
+      case RemoteCancel::not_found:
+        result = CancelResult::not_found;
+        break;
+      case RemoteCancel::cancelled:
+        result = CancelResult::cancelled;
+        break;
+      case RemoteCancel::requested:
+        result = CancelResult::requested;
+        break;
+      case RemoteCancel::already_finished:
+        result = CancelResult::already_finished;
+        break;
+    }
+  } else if (impl_->store->find(id)) {
+    result = CancelResult::already_finished;
   }
   if (result == CancelResult::cancelled || result == CancelResult::requested) impl_->bump(id);
   return result;
@@ -809,6 +894,7 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
       report.kept_parked = impl_->parked.size();  // running in the store: resumed at the next start
     } else {
       for (const QueuedJob& q : impl_->queue) {
+        if (q.id == impl_->cancelling) continue;  // its cancellation writes it
         JobOutcome out;
         out.status = JobStatus::cancelled;
         out.stop_reason = std::string(to_string(StopReason::cancelled));
