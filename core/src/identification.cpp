@@ -17,7 +17,10 @@
 namespace ehatune {
 
 using detail::describe;
+using detail::get_state;
 using detail::LaneBlock;
+using detail::put_coefficients;
+using detail::put_state;
 using detail::require;
 
 const std::vector<IdentifiableParameter>& identifiable_parameters() {
@@ -93,35 +96,6 @@ ReplayData make_replay_data(const MeasuredData& data, double control_period) {
 }
 
 namespace {
-
-void put_coefficients(LaneBlock& b, std::size_t i, const EhaPlant::Coefficients& c) {
-  using namespace detail;
-  b.coef[kCoPs][i] = c.Ps;
-  b.coef[kCoPr][i] = c.Pr;
-  b.coef[kCoKv][i] = c.K_v;
-  b.coef[kCoCi][i] = c.C_i;
-  b.coef[kCoCe][i] = c.C_e;
-  b.coef[kCoA][i] = c.A;
-  b.coef[kCoXs][i] = c.x_s;
-  b.coef[kCoVline][i] = c.V_line;
-  b.coef[kCoBeta][i] = c.beta;
-  b.coef[kCoB][i] = c.B;
-  b.coef[kCoKs][i] = c.K_s;
-  b.coef[kCoWnSq][i] = c.w_n_sq;
-  b.coef[kCoTwoZetaWn][i] = c.two_zeta_wn;
-  b.coef[kCoInvM][i] = c.inv_M;
-  b.coef[kCoDeltaSq][i] = c.delta_sq;
-}
-
-void put_state(LaneBlock& b, std::size_t i, const EhaPlant::State& x) {
-  for (std::size_t r = 0; r < 6; ++r) b.x[r][i] = x[static_cast<Eigen::Index>(r)];
-}
-
-EhaPlant::State get_state(const LaneBlock& b, std::size_t i) {
-  EhaPlant::State x;
-  for (std::size_t r = 0; r < 6; ++r) x[static_cast<Eigen::Index>(r)] = b.x[r][i];
-  return x;
-}
 
 void check_setup(const ReplaySetup& s) {
   require(s.data != nullptr, "replay data", "null", "set");

@@ -10,7 +10,10 @@
 
 namespace ehatune {
 
+using detail::get_state;
 using detail::LaneBlock;
+using detail::put_coefficients;
+using detail::put_state;
 using detail::require;
 
 std::size_t lane_group_width() {
@@ -33,10 +36,9 @@ void force(std::int64_t target) {
 }
 }  // namespace lane_targets
 
-namespace {
+namespace detail {
 
 void put_coefficients(LaneBlock& b, std::size_t i, const EhaPlant::Coefficients& c) {
-  using namespace detail;
   b.coef[kCoPs][i] = c.Ps;
   b.coef[kCoPr][i] = c.Pr;
   b.coef[kCoKv][i] = c.K_v;
@@ -63,6 +65,10 @@ EhaPlant::State get_state(const LaneBlock& b, std::size_t i) {
   for (std::size_t r = 0; r < 6; ++r) x[static_cast<Eigen::Index>(r)] = b.x[r][i];
   return x;
 }
+
+}  // namespace detail
+
+namespace {
 
 /// One group of at most LaneBlock::kCapacity candidates: detail::simulate_scalar's loop, per
 /// lane at the control instants, in lanes between them.

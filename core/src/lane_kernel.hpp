@@ -50,6 +50,13 @@ struct LaneBlock {
   const EhaPlant* plants[kCapacity];  ///< for friction (padding repeats lane 0)
 };
 
+/// Lane `i` of `b` takes the plant coefficients `c` (lane_engine.cpp).
+void put_coefficients(LaneBlock& b, std::size_t i, const EhaPlant::Coefficients& c);
+/// Lane `i` of `b` takes the state `x`.
+void put_state(LaneBlock& b, std::size_t i, const EhaPlant::State& x);
+/// The state of lane `i` of `b`.
+[[nodiscard]] EhaPlant::State get_state(const LaneBlock& b, std::size_t i);
+
 /// Advances every active lane `steps` RK4 steps (classic RK4, docs/model.md) under its held
 /// command, stopping a lane at the first step whose `x_p` fails `|x_p| < x_s`.
 void advance_lanes(LaneBlock& block);

@@ -9,26 +9,14 @@
 #include <set>
 #include <string>
 
+#include "ehatune/wire/json_text.hpp"
 #include "ehatune/wire/spec_error.hpp"
 
 namespace ehatune::wire::detail {
 
 using nlohmann::json;
 
-/// Escapes a key for a JSON pointer (RFC 6901: ~ -> ~0, / -> ~1).
-inline std::string pointer_token(const std::string& key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~') {
-      out += "~0";
-    } else if (c == '/') {
-      out += "~1";
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
+using wire::pointer_token;
 
 inline std::string type_name(const json& j) {
   if (j.is_number_integer() || j.is_number_unsigned()) return "integer";

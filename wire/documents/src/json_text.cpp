@@ -11,7 +11,6 @@ namespace ehatune::wire {
 
 using nlohmann::json;
 
-namespace {
 /// `key` as a JSON pointer token (RFC 6901: ~ as ~0, / as ~1).
 std::string pointer_token(const std::string& key) {
   std::string out;
@@ -26,6 +25,8 @@ std::string pointer_token(const std::string& key) {
   }
   return out;
 }
+
+namespace {
 /// A SpecError whose message starts with its path, as the spec parser's errors do.
 [[noreturn]] void fail(const std::string& code, const std::string& path,
                        const std::string& message) {

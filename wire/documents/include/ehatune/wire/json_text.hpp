@@ -6,11 +6,15 @@
 /// a double's range SpecError "invalid_value" naming its JSON pointer. Core-free.
 
 #include <nlohmann/json.hpp>
+#include <string>
 #include <string_view>
 
 #include "ehatune/wire/spec_error.hpp"
 
 namespace ehatune::wire {
+
+/// `key` as a JSON pointer token (RFC 6901: ~ as ~0, / as ~1).
+[[nodiscard]] std::string pointer_token(const std::string& key);
 
 /// Parses JSON text without interpreting it. Throws SpecError.
 [[nodiscard]] nlohmann::json parse_json_text(std::string_view text);
