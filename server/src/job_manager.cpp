@@ -17,9 +17,9 @@
 #include <unordered_map>
 #include <utility>
 
+#include "ehatune/server/job_leases.hpp"
 #include "ehatune/wire/identify_json.hpp"
 #include "ehatune/wire/job_spec_json.hpp"
-#include "ehatune/server/job_leases.hpp"
 #include "ehatune/wire/result_json.hpp"
 
 namespace ehatune::server {
@@ -60,14 +60,17 @@ struct JobManager::Impl {
 
   // Queue, running set, acceptance. Lock order: submit_mutex, transition_mutex, this mutex,
   // then the store's. The transitions a store write makes (a submission's insert, a runner's
-  // end-of-job finish or suspend, a cancellation of a queued or parked job, the store watcher's
-  // probe and rewinds) are decided under it and written outside it; what they change is
-  // published under it afterwards. Readers never take it: they read `view` (below), the summary
-  // cache or the store's read path (its own connections).
+  // end-of-job finish or suspend, a cancellation (its finish or its flag), the store watcher's
+  // probe and rewinds, an in-memory store's shutdown) are decided under it and written outside
+  // it; what they change is published under it afterwards. Purges do not take it at all.
+  // Readers never take it: they read `view` (below), the summary cache, a running job's live
+  // history or the store's read path (its own connections).
   mutable std::mutex mutex;
   std::mutex submit_mutex;  ///< serialises submissions, across their store insert (see submit)
-  /// Serialises cancellations of queued and parked jobs with the store watcher's take-up of the
-  /// parked jobs, across their store writes: a parked job is cancelled or taken up, never both.
+  std::mutex purge_mutex;   ///< serialises purges, across their store find and delete
+  /// Serialises cancellations with each other, with the store watcher's take-up of the parked
+  /// jobs and with an in-memory store's shutdown, across their store writes: a parked job is
+  /// cancelled or taken up, never both, and a running job's flag is written before it is told.
   std::mutex transition_mutex;
   /// A queued job whose cancellation is being written (under transition_mutex): runners pass
   /// over it, and a shutdown leaves its finish to the cancellation. Under `mutex`.
@@ -167,6 +170,55 @@ struct JobManager::Impl {
     return summary;
   }
 
+  /// The history of a job running here, as the store has it: seeded with the entries the store
+  /// kept (a resumed job's, up to its checkpoint; none for a fresh one) when a runner takes the
+  /// job, and each entry appended after the store wrote it, so it is always what the store's
+  /// history would return (at most the entry being written behind). Readers copy a range of it
+  /// under its own short lock; the runner drops it once the job's end is written and published
+  /// (a finished job's status read before its history then finds the store complete), when the
+  /// job is parked, or when its lease is lost. At most K of these, each at most the job's
+  /// iterations plus polish steps.
+  struct LiveHistory {
+    mutable std::mutex mutex;
+    std::vector<HistoryEntry> entries;  ///< in iteration order
+
+    /// Entries with iteration > since, as the store's history() gives them.
+    std::vector<HistoryEntry> after(std::size_t since) const {
+      const std::lock_guard lock(mutex);
+      const auto first =
+          std::partition_point(entries.begin(), entries.end(),
+                               [&](const HistoryEntry& e) { return e.iteration <= since; });
+      return std::vector<HistoryEntry>(first, entries.end());
+    }
+    void append(HistoryEntry entry) {
+      const std::lock_guard lock(mutex);
+      entries.push_back(std::move(entry));
+    }
+  };
+  /// The live histories by job id. Taken alone, or inside `mutex` (never the other way round).
+  mutable std::mutex live_mutex;
+  std::unordered_map<std::string, std::shared_ptr<LiveHistory>> live;
+
+  std::shared_ptr<LiveHistory> start_live(const std::string& id,
+                                          const std::vector<HistoryEntry>& kept) {
+    auto h = std::make_shared<LiveHistory>();
+    h->entries = kept;
+    const std::lock_guard lock(live_mutex);
+    live[id] = h;
+    return h;
+  }
+  std::shared_ptr<const LiveHistory> live_of(const std::string& id) const {
+    const std::lock_guard lock(live_mutex);
+    const auto it = live.find(id);
+    return it == live.end() ? nullptr : it->second;
+  }
+  /// Drops the live history of `id`, if it is still `h` (null: whichever it is).
+  void end_live(const std::string& id, const std::shared_ptr<LiveHistory>& h = nullptr) {
+    const std::lock_guard lock(live_mutex);
+    const auto it = live.find(id);
+    if (it != live.end() && (!h || it->second == h)) live.erase(it);
+  }
+
   std::mutex join_mutex;  // join() may be called from the destructor and from a signal thread
 
   std::atomic<std::uint64_t> evaluations_total{0};
@@ -218,7 +270,8 @@ struct JobManager::Impl {
       }
       std::optional<SwarmState> swarm;
       bool store_failed = false;
-      JobOutcome outcome = run_job(job, token, swarm, store_failed);
+      const std::shared_ptr<LiveHistory> history = start_live(job.id, job.history);
+      JobOutcome outcome = run_job(job, token, *history, swarm, store_failed);
       // The end of the job is decided under the lock and written outside it: the job stays in
       // `running` until the write is done, so a cancellation meanwhile asks a running job (as
       // it would have a moment earlier) and a shutdown meanwhile finds it still running.
@@ -259,6 +312,8 @@ struct JobManager::Impl {
       }
       if (shared && !park_it) shared->release(job.id);  // a no-op once finished; never throws
       bump(job.id);
+      // After the end is written and published: from here on the store answers its history.
+      end_live(job.id, history);
     }
   }
 
@@ -388,6 +443,7 @@ struct JobManager::Impl {
       lock.lock();
       if (claimed) {
         if (!accepting) {
+          lock.unlock();  // the release writes the shared store
           shared->release(claimed->id);
           return false;
         }
@@ -443,9 +499,8 @@ struct JobManager::Impl {
       bump();
     });
     leases = std::make_unique<LeaseKeeper>(
-        *shared, [this] { store->probe_write(); }, [this](const LeaseRenewal& r) {
-          stop_running(r);
-        });
+        *shared, [this] { store->probe_write(); },
+        [this](const LeaseRenewal& r) { stop_running(r); });
   }
 
   /// Stops the running jobs a renewal found lost (nothing more of them is written) or
@@ -456,6 +511,7 @@ struct JobManager::Impl {
       if (const auto it = running.find(id); it != running.end()) {
         lost.insert(id);
         it->second.cancel();
+        end_live(id);  // another replica may rewind and rerun it: the store answers
       }
     }
     for (const std::string& id : r.cancel_requested) {
@@ -467,7 +523,7 @@ struct JobManager::Impl {
   }
 
   /// Runs one job to its outcome (and its final swarm); never throws.
-  JobOutcome run_job(const QueuedJob& job, const CancelToken& token,
+  JobOutcome run_job(const QueuedJob& job, const CancelToken& token, LiveHistory& history,
                      std::optional<SwarmState>& final_swarm, bool& store_failed) {
     JobOutcome out;
     try {
@@ -497,6 +553,7 @@ struct JobManager::Impl {
             job.elapsed_before +
             std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
         store->record_iteration(job.id, u, swarm);
+        history.append(std::move(u.entry));  // once the store has it
         count(r.evaluations - counted, r.plant_steps);
         counted = r.evaluations;
         bump(job.id);
@@ -714,6 +771,9 @@ JobPage JobManager::list(const JobQuery& query) const {
 
 std::optional<std::vector<HistoryEntry>> JobManager::history(const std::string& id,
                                                              std::size_t since) const {
+  // A job running here: from memory, exactly what the store has (see LiveHistory); any other
+  // (queued, parked, finished, running on another replica): from the store's read path.
+  if (const auto live = impl_->live_of(id)) return live->after(since);
   return impl_->store->history(id, since);
 }
 
@@ -728,10 +788,9 @@ std::optional<std::string> JobManager::result_text(const std::string& id) const 
 }
 
 CancelResult JobManager::cancel(const std::string& id) {
-  // A queued or parked job's cancellation is written outside the manager's lock: the job is
-  // found under it (a queued one is marked `cancelling`, which runners pass over), written
-  // cancelled, then removed under it. transition_mutex keeps other cancellations and the store
-  // watcher's take-up off it meanwhile.
+  // Every cancellation is written outside the manager's lock: the job is found under it (a
+  // queued one is marked `cancelling`, which runners pass over), written, then changed under it.
+  // transition_mutex keeps other cancellations and the store watcher's take-up off it meanwhile.
   const std::lock_guard transition(impl_->transition_mutex);
   enum class Found { elsewhere, queued, parked, running };
   Found found = Found::elsewhere;
@@ -744,10 +803,7 @@ CancelResult JobManager::cancel(const std::string& id) {
     } else if (std::find_if(impl_->parked.begin(), impl_->parked.end(), is_it) !=
                impl_->parked.end()) {
       found = Found::parked;
-    } else if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
-      impl_->store->mark_cancel_requested(id);
-      impl_->user_cancelled.insert(id);
-      it->second.cancel();
+    } else if (impl_->running.contains(id)) {
       found = Found::running;
     }
   }
@@ -785,7 +841,26 @@ CancelResult JobManager::cancel(const std::string& id) {
     }
     result = CancelResult::cancelled;
   } else if (found == Found::running) {
-    result = CancelResult::requested;
+    // The flag first, durable before the runner is told: a store that cannot write throws here
+    // and the job runs on as if nobody had asked (nothing half-cancelled).
+    impl_->store->mark_cancel_requested(id);
+    const std::lock_guard lock(impl_->mutex);
+    const auto is_it = [&](const QueuedJob& q) { return q.id == id; };
+    if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
+      // Still running (perhaps already ending: its end then says how it ended, and a shutdown's
+      // suspension keeps the flag for the next start).
+      impl_->user_cancelled.insert(id);
+      it->second.cancel();
+      result = CancelResult::requested;
+    } else if (const auto p = std::find_if(impl_->parked.begin(), impl_->parked.end(), is_it);
+               p != impl_->parked.end()) {
+      // A refused write parked it meanwhile: it ends cancelled once taken up again.
+      p->cancel_on_start = true;
+      impl_->user_cancelled.insert(id);
+      result = CancelResult::requested;
+    } else {
+      result = CancelResult::already_finished;  // it ended on its own meanwhile
+    }
   } else if (impl_->shared) {
     // Queued in the shared store, or running on another replica.
     switch (impl_->shared->request_cancel(id)) {
@@ -810,12 +885,19 @@ CancelResult JobManager::cancel(const std::string& id) {
 }
 
 JobManager::PurgeResult JobManager::purge(const std::string& id) {
-  {
-    const std::lock_guard lock(impl_->mutex);
-    const std::optional<JobSummary> job = impl_->store->find(id);
-    if (!job) return PurgeResult::not_found;
-    if (!is_finished(job->status) || !impl_->store->purge(id)) return PurgeResult::not_finished;
+  // Without the manager's lock: a finished job never becomes unfinished, and nothing but a purge
+  // or the store's retention sweep deletes one. Purges are serialised among themselves; a reader
+  // of the same job meanwhile gets it whole or not at all (the store deletes in one
+  // transaction), and the bump after the delete retires its cached summary.
+  const std::lock_guard purging(impl_->purge_mutex);
+  const std::optional<JobSummary> job = impl_->store->find(id);
+  if (!job) return PurgeResult::not_found;
+  if (!is_finished(job->status)) return PurgeResult::not_finished;
+  if (!impl_->store->purge(id)) {
+    // The retention sweep deleted it meanwhile.
+    return impl_->store->find(id) ? PurgeResult::not_finished : PurgeResult::not_found;
   }
+  impl_->end_live(id);  // its runner may not have dropped it yet
   impl_->bump(id);
   return PurgeResult::purged;
 }
@@ -877,6 +959,14 @@ const ManagerOptions& JobManager::options() const {
 
 JobManager::ShutdownReport JobManager::begin_shutdown() {
   ShutdownReport report;
+  // An in-memory store's shutdown writes the queued jobs cancelled and the running ones'
+  // cancel flags, after the lock (the jobs are out of the queue by then); transition_mutex keeps
+  // a cancellation from finding a queued job neither queued nor yet cancelled meanwhile. A
+  // durable store's shutdown writes nothing.
+  std::unique_lock<std::mutex> transition;
+  if (!impl_->store->durable()) transition = std::unique_lock(impl_->transition_mutex);
+  std::vector<std::string> cancel_queued;
+  std::vector<std::string> cancel_running;
   {
     const std::lock_guard lock(impl_->mutex);
     if (!impl_->accepting) return report;
@@ -895,21 +985,31 @@ JobManager::ShutdownReport JobManager::begin_shutdown() {
     } else {
       for (const QueuedJob& q : impl_->queue) {
         if (q.id == impl_->cancelling) continue;  // its cancellation writes it
-        JobOutcome out;
-        out.status = JobStatus::cancelled;
-        out.stop_reason = std::string(to_string(StopReason::cancelled));
-        out.finished_at = now();
-        impl_->store->finish(q.id, out);
-        ++report.cancelled_queued;
+        cancel_queued.push_back(q.id);
       }
+      report.cancelled_queued = cancel_queued.size();
       impl_->queue.clear();
       for (auto& [id, token] : impl_->running) {
         token.cancel();
-        impl_->store->mark_cancel_requested(id);
-        ++report.cancelled_running;
+        cancel_running.push_back(id);
       }
+      report.cancelled_running = cancel_running.size();
     }
     impl_->publish();
+  }
+  for (const std::string& id : cancel_queued) {
+    JobOutcome out;
+    out.status = JobStatus::cancelled;
+    out.stop_reason = std::string(to_string(StopReason::cancelled));
+    out.finished_at = now();
+    impl_->store->finish(id, out);
+  }
+  for (const std::string& id : cancel_running) {
+    try {
+      impl_->store->mark_cancel_requested(id);
+    } catch (const std::exception&) {
+      // It ended meanwhile and was purged: nothing left to flag; its token stops it anyway.
+    }
   }
   impl_->work_ready.notify_all();
   impl_->store_retry_wake.notify_all();

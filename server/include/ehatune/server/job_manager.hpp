@@ -11,9 +11,17 @@
 ///
 /// Progress. run_tuning calls back after every iteration; the callback turns the report into a
 /// history entry (the same serialiser `ehatune tune` uses), serialised once (HistoryEntry), and
-/// writes it to the store under the store's short lock. Readers copy from the store (history
-/// texts are spliced, never parsed back) or from the manager's summary cache, which keeps each
-/// job's summary until that job changes. Nobody but the runners ever simulates.
+/// writes it to the store under the store's short lock, then appends it to the job's history in
+/// memory. Readers copy from the store's read path (history texts are spliced, never parsed
+/// back), from the manager's summary cache, which keeps each job's summary until that job
+/// changes, or, for the history of a job running here, from that in-memory copy (always exactly
+/// what the store has). Nobody but the runners ever simulates.
+///
+/// Locks. No reader waits for a store write: the manager's own lock is never held across a store
+/// call that writes (submissions, cancellations, purges, a job's end, the store watcher's probes
+/// and rewinds and the shutdown decide under it, write outside it, and publish under it after);
+/// readers take only short locks of their own (the queue's published view, the summary cache, a
+/// running job's history) and the store's read connections.
 ///
 /// Cancellation. Each job has a CancelToken, which the core checks between iterations, per
 /// candidate and every control period of a simulation; a cancelled job ends `cancelled` within one
@@ -138,6 +146,7 @@ class JobManager {
   [[nodiscard]] std::shared_ptr<const JobSummary> find_shared(const std::string& id) const;
   [[nodiscard]] JobPage list(const JobQuery& query) const;
   /// Entries after iteration `since`, as recorded (see HistoryEntry); nullopt for an unknown job.
+  /// A job running here is answered from memory, any other from the store, with the same entries.
   [[nodiscard]] std::optional<std::vector<HistoryEntry>> history(const std::string& id,
                                                                  std::size_t since) const;
   /// The result document (parsed); nullopt for an unknown job or one without a result.
