@@ -107,6 +107,8 @@ target_include_directories(test_sqlite_job_store PRIVATE ${PROJECT_SOURCE_DIR}/s
 ehatune_add_test(test_job_resume test_job_resume.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
 # A store that refuses writes while the service runs: health, parked jobs, recovery.
 ehatune_add_test(test_store_outage test_store_outage.cpp LIBS ehatune::server PkgConfig::HTTPLIB)
+# A running job's history from the manager's memory, against the store's, byte for byte.
+ehatune_add_test(test_history_memory test_history_memory.cpp LIBS ehatune::server)
 # The HTTP front (issue 9): 300 followers + 100 half-open connections, the limits and their
 # answers, keep-alive, ETag/304, reads while the store is stuck, history pages and events spliced
 # byte for byte (also after a restart resumed the job), worker-nice idle, SIGTERM with an open

@@ -276,28 +276,37 @@ TEST(StoreOutage, OverHttpReadyzMetricsAndTheJobTellOfItAndNewJobsGet503) {
   EXPECT_NE(after.find("\nehatune_jobs_waiting_for_store 0\n"), std::string::npos);
 }
 
-/// A durable store whose first finish() after arm() waits until release(): a job's end, or a
-/// cancellation, stuck in its write (a slow fsync, a stalled disk).
-class StuckFinishStore final : public server::ForwardingJobStore {
+/// A durable store whose first write of one kind after arm() waits until release(): a job's end
+/// or a queued job's cancellation (finish), a running job's cancellation (its flag) or a purge,
+/// stuck in its write (a slow fsync, a stalled disk). It can also refuse the next cancel flag.
+class StuckStore final : public server::ForwardingJobStore {
  public:
   using ForwardingJobStore::ForwardingJobStore;
+  enum class Write { finish, cancel_flag, purge };
+
+  std::atomic<bool> refuse_cancel_flag{false};  ///< refuses the next cancel flag, once
+
   void finish(std::string_view id, const server::JobOutcome& outcome) override {
-    {
-      std::unique_lock lock(mutex_);
-      if (armed_ && stuck_.empty()) {
-        stuck_ = std::string(id);
-        changed_.notify_all();
-        changed_.wait(lock, [&] { return !armed_; });
-      }
-    }
+    hold(Write::finish, id);
     ForwardingJobStore::finish(id, outcome);
   }
-  void arm() {
+  void mark_cancel_requested(std::string_view id) override {
+    if (refuse_cancel_flag.exchange(false)) {
+      throw StoreError(StoreError::Kind::full, "database or disk is full (refused by the test)");
+    }
+    hold(Write::cancel_flag, id);
+    ForwardingJobStore::mark_cancel_requested(id);
+  }
+  bool purge(std::string_view id) override {
+    hold(Write::purge, id);
+    return ForwardingJobStore::purge(id);
+  }
+  void arm(Write write = Write::finish) {
     const std::lock_guard lock(mutex_);
-    armed_ = true;
+    armed_ = write;
     stuck_.clear();
   }
-  /// The id of the job whose finish is stuck (empty if none got stuck within 60 s).
+  /// The id of the job whose write is stuck (empty if none got stuck within 60 s).
   std::string wait_stuck() {
     std::unique_lock lock(mutex_);
     changed_.wait_for(lock, 60s, [&] { return !stuck_.empty(); });
@@ -305,31 +314,43 @@ class StuckFinishStore final : public server::ForwardingJobStore {
   }
   void release() {
     const std::lock_guard lock(mutex_);
-    armed_ = false;
+    armed_.reset();
     changed_.notify_all();
   }
 
  private:
+  void hold(Write write, std::string_view id) {
+    std::unique_lock lock(mutex_);
+    if (armed_ == write && stuck_.empty()) {
+      stuck_ = std::string(id);
+      changed_.notify_all();
+      changed_.wait(lock, [&] { return armed_ != write; });
+    }
+  }
+
   std::mutex mutex_;
   std::condition_variable changed_;
-  bool armed_ = false;
+  std::optional<Write> armed_;
   std::string stuck_;
+};
+
+/// Releases the store's stuck write on scope exit: a failed check does not leave it stuck.
+struct Release {
+  StuckStore& disk;
+  ~Release() { disk.release(); }
 };
 
 TEST(StoreOutage, ReadsSubmissionsAndCancelsAnswerWhileAFinishOrACancelIsStuckInTheStore) {
   TempDir dir;
-  auto owned = std::make_unique<StuckFinishStore>(
+  auto owned = std::make_unique<StuckStore>(
       server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
-  StuckFinishStore& disk = *owned;
+  StuckStore& disk = *owned;
   server::ServiceOptions options;
   options.store = std::move(owned);
   server::ServerConfig config = test_config();
   config.max_running_jobs = 1;  // a second job waits in the queue
   TestServer server(config, std::move(options));
-  struct Release {
-    StuckFinishStore& disk;
-    ~Release() { disk.release(); }  // a failed check does not leave a write stuck
-  } release_at_exit{disk};
+  const Release release_at_exit{disk};
   auto client = server.client();
   const auto answers = [&](const std::string& path, int status) {
     const auto r = client.Get(path.c_str());
@@ -385,6 +406,122 @@ TEST(StoreOutage, ReadsSubmissionsAndCancelsAnswerWhileAFinishOrACancelIsStuckIn
   EXPECT_EQ(wait_until_finished(client, long_job).at("status"), "cancelled");
   EXPECT_EQ(wait_until_finished(client, later).at("status"), "succeeded");
   EXPECT_EQ(get_json(client, "/v1/jobs/" + waiting).at("progress").at("iteration"), 0);
+}
+
+TEST(StoreOutage, ReadsListsAndSubmissionsAnswerWhileARunningJobsCancelOrAPurgeIsStuckInTheStore) {
+  TempDir dir;
+  auto owned = std::make_unique<StuckStore>(
+      server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
+  StuckStore& disk = *owned;
+  server::ServiceOptions options;
+  options.store = std::move(owned);
+  TestServer server(test_config(), std::move(options));  // two runners
+  const Release release_at_exit{disk};
+  auto client = server.client();
+  const auto answers = [&](const std::string& path, int status) {
+    const auto r = client.Get(path.c_str());
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, status) << path << ": " << r->body;
+  };
+  const auto in_background = [&](const std::string& path) {
+    return std::async(std::launch::async, [&server, path] {
+      httplib::Client c = server.client();
+      const auto r = c.Delete(path.c_str());
+      return r ? r->status : 0;
+    });
+  };
+
+  // A running job's cancellation stuck in writing its flag: the runner is not told before the
+  // flag is durable, so the job runs on, and reads, a listing, /readyz and a submission answer.
+  const std::string long_job = submit(client, small_spec(2, 10000, 0.01));
+  wait_for_job(client, long_job,
+               [](const json& j) { return j.at("progress").at("iteration") >= 1; });
+  disk.arm(StuckStore::Write::cancel_flag);
+  auto cancel = in_background("/v1/jobs/" + long_job);
+  const Release release_cancel{disk};
+  ASSERT_EQ(disk.wait_stuck(), long_job);
+  const json during = get_json(client, "/v1/jobs/" + long_job);
+  EXPECT_EQ(during.at("status"), "running");
+  wait_for_job(client, long_job, [&](const json& j) {
+    return j.at("progress").at("iteration") > during.at("progress").at("iteration");
+  });
+  for (const std::string& path :
+       {std::string("/healthz"), std::string("/readyz"), std::string("/metrics"),
+        std::string("/v1/jobs"), "/v1/jobs/" + long_job + "/history",
+        "/v1/jobs/" + long_job + "/history?since=1"}) {
+    answers(path, 200);
+  }
+  const std::string later = submit(client, small_spec(2, 2, 0.01));  // the second runner's
+  EXPECT_EQ(cancel.wait_for(0s), std::future_status::timeout) << "the cancellation did not wait";
+  EXPECT_FALSE(disk.find(long_job)->cancel_requested);
+  disk.release();
+  EXPECT_EQ(cancel.get(), 202);
+  EXPECT_TRUE(disk.find(long_job)->cancel_requested);  // durable before the answer
+  EXPECT_EQ(wait_until_finished(client, long_job).at("status"), "cancelled");
+  EXPECT_EQ(wait_until_finished(client, later).at("status"), "succeeded");
+
+  // A purge stuck in its delete: the job reads whole meanwhile, and everything else answers.
+  disk.arm(StuckStore::Write::purge);
+  auto purge = in_background("/v1/jobs/" + long_job + "?purge=true");
+  const Release release_purge{disk};
+  ASSERT_EQ(disk.wait_stuck(), long_job);
+  EXPECT_EQ(get_json(client, "/v1/jobs/" + long_job).at("status"), "cancelled");
+  for (const std::string& path :
+       {std::string("/readyz"), std::string("/metrics"), std::string("/v1/jobs"),
+        "/v1/jobs/" + long_job + "/history", "/v1/jobs/" + later}) {
+    answers(path, 200);
+  }
+  const std::string after = submit(client, small_spec(2, 2, 0.01));
+  EXPECT_EQ(purge.wait_for(0s), std::future_status::timeout) << "the purge did not wait";
+  disk.release();
+  EXPECT_EQ(purge.get(), 200);
+  answers("/v1/jobs/" + long_job, 404);
+  answers("/v1/jobs/" + long_job + "/history", 404);
+  EXPECT_FALSE(disk.find(long_job));
+  EXPECT_EQ(wait_until_finished(client, after).at("status"), "succeeded");
+}
+
+TEST(StoreOutage, ARefusedCancelFlagLeavesTheJobRunningAndOneStuckWhileItEndsSaysItFinished) {
+  TempDir dir;
+  auto owned = std::make_unique<StuckStore>(
+      server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
+  StuckStore& disk = *owned;
+  JobManager m(quick_retries(), std::move(owned));
+  const Release release_at_exit{disk};
+  const auto iteration = [&](const std::string& id) { return m.find(id)->progress.iteration; };
+  const auto finished = [&](const std::string& id) {
+    return [&m, id] { return server::is_finished(m.find(id)->status); };
+  };
+
+  // Refused: nothing is cancelled, the job runs on; a later cancellation goes through.
+  const std::string id = m.submit(small_job_spec(2, 10000, 0.01)).job.id;
+  ASSERT_TRUE(eventually(m, [&] { return iteration(id) >= 1; }));
+  disk.refuse_cancel_flag = true;
+  EXPECT_THROW((void)m.cancel(id), StoreError);
+  const std::size_t at = iteration(id);
+  ASSERT_TRUE(eventually(m, [&] { return iteration(id) >= at + 2; }));
+  EXPECT_EQ(m.find(id)->status, JobStatus::running);
+  EXPECT_FALSE(disk.find(id)->cancel_requested);
+  EXPECT_EQ(m.cancel(id), server::CancelResult::requested);
+  EXPECT_TRUE(disk.find(id)->cancel_requested);
+  ASSERT_TRUE(eventually(m, finished(id)));
+  EXPECT_EQ(m.find(id)->status, JobStatus::cancelled);
+
+  // Stuck while the job ends by itself: it was never told, it succeeds, and the cancellation
+  // then answers that it had finished.
+  const JobSpec spec = small_job_spec(2, 1000, 0.01);
+  const std::string short_job = m.submit(spec).job.id;
+  ASSERT_TRUE(eventually(m, [&] { return iteration(short_job) >= 1; }));
+  disk.arm(StuckStore::Write::cancel_flag);
+  auto cancel = std::async(std::launch::async, [&] { return m.cancel(short_job); });
+  const Release release_cancel{disk};
+  ASSERT_EQ(disk.wait_stuck(), short_job) << "the job ended before its cancellation began";
+  ASSERT_TRUE(eventually(m, finished(short_job)));
+  EXPECT_EQ(m.find(short_job)->status, JobStatus::succeeded);
+  disk.release();
+  EXPECT_EQ(cancel.get(), server::CancelResult::already_finished);
+  EXPECT_EQ(m.find(short_job)->status, JobStatus::succeeded);
+  EXPECT_EQ(m.history(short_job, 0)->size(), 1000u);
 }
 
 TEST(StoreOutage, RetryDelaysThatCannotWorkAreRefusedWithTheirValues) {
