@@ -844,22 +844,32 @@ CancelResult JobManager::cancel(const std::string& id) {
     // The flag first, durable before the runner is told: a store that cannot write throws here
     // and the job runs on as if nobody had asked (nothing half-cancelled).
     impl_->store->mark_cancel_requested(id);
-    const std::lock_guard lock(impl_->mutex);
-    const auto is_it = [&](const QueuedJob& q) { return q.id == id; };
-    if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
-      // Still running (perhaps already ending: its end then says how it ended, and a shutdown's
-      // suspension keeps the flag for the next start).
-      impl_->user_cancelled.insert(id);
-      it->second.cancel();
+    bool here = false;
+    {
+      const std::lock_guard lock(impl_->mutex);
+      const auto is_it = [&](const QueuedJob& q) { return q.id == id; };
+      if (const auto it = impl_->running.find(id); it != impl_->running.end()) {
+        // Still running (perhaps already ending: its end then says how it ended, and a
+        // shutdown's suspension keeps the flag for the next start).
+        impl_->user_cancelled.insert(id);
+        it->second.cancel();
+        here = true;
+      } else if (const auto p = std::find_if(impl_->parked.begin(), impl_->parked.end(), is_it);
+                 p != impl_->parked.end()) {
+        // A refused write parked it meanwhile: it ends cancelled once taken up again.
+        p->cancel_on_start = true;
+        impl_->user_cancelled.insert(id);
+        here = true;
+      }
+    }
+    if (here) {
       result = CancelResult::requested;
-    } else if (const auto p = std::find_if(impl_->parked.begin(), impl_->parked.end(), is_it);
-               p != impl_->parked.end()) {
-      // A refused write parked it meanwhile: it ends cancelled once taken up again.
-      p->cancel_on_start = true;
-      impl_->user_cancelled.insert(id);
-      result = CancelResult::requested;
+    } else if (const auto job = impl_->store->find(id); !job) {
+      result = CancelResult::not_found;  // it ended and was purged meanwhile
     } else {
-      result = CancelResult::already_finished;  // it ended on its own meanwhile
+      // It ended on its own meanwhile, or (a lease lost) another replica runs it, which the
+      // durable flag stops.
+      result = is_finished(job->status) ? CancelResult::already_finished : CancelResult::requested;
     }
   } else if (impl_->shared) {
     // Queued in the shared store, or running on another replica.
