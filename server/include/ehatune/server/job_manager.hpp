@@ -25,7 +25,9 @@
 ///
 /// Cancellation. Each job has a CancelToken, which the core checks between iterations, per
 /// candidate and every control period of a simulation; a cancelled job ends `cancelled` within one
-/// iteration and keeps its history (and the response of its best gains so far).
+/// iteration and keeps its history (and the response of its best gains so far). A running job's
+/// cancel flag is written to the store first and its token cancelled after: a refused write leaves
+/// the job running as if nobody had asked.
 ///
 /// Durability. With a durable store (JobStore::durable) the manager takes up, when it starts,
 /// every job the store holds unfinished: running ones first, each resumed from its last
