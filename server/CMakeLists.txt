@@ -7,6 +7,8 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 find_package(SQLite3 REQUIRED)
 # TLS of the HTTP front (the OpenSSL Debian's cpp-httplib is built with; libssl-dev).
 find_package(OpenSSL REQUIRED)
+# The ETags' content hash (Debian: libxxhash-dev), used header-only: nothing to link or install.
+find_path(EHATUNE_XXHASH_INCLUDE xxhash.h REQUIRED DOC "xxHash header (Debian: libxxhash-dev)")
 # The job store replicas share (Debian: libpq-dev).
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET GLOBAL libpq)
 
@@ -46,6 +48,9 @@ add_library(ehatune_server
   src/auth.cpp
   src/config.cpp
   src/config_file.cpp
+  src/connection_poller.cpp
+  src/connection_stream.cpp
+  src/connection_threads.cpp
   src/http_front.cpp
   src/http_metrics.cpp
   src/job_json.cpp
@@ -70,7 +75,7 @@ add_library(ehatune_server
 add_library(ehatune::server ALIAS ehatune_server)
 target_include_directories(ehatune_server
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${EHATUNE_XXHASH_INCLUDE})
 target_link_libraries(ehatune_server
   PUBLIC ehatune::core ehatune::wire nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE PkgConfig::HTTPLIB TBB::tbb SQLite::SQLite3 PkgConfig::LIBPQ OpenSSL::SSL

@@ -72,6 +72,7 @@ OptionSpec serve_setting(const std::string& name) {
       {"header-timeout", {"S", "seconds for a request's headers (5)"}},
       {"keep-alive-timeout", {"S", "idle keep-alive connections close after S (5)"}},
       {"io-timeout", {"S", "a stalled body read or write closes after S (10)"}},
+      {"http-workers", {"N", "threads answering requests (0: twice the cores, 4 to 64)"}},
       {"tls-cert", {"FILE", "PEM certificate chain: serve HTTPS only"}},
       {"tls-key", {"FILE", "PEM private key of --tls-cert"}},
       {"worker-nice", {"N", "nice value of the tuning threads (10), or idle (SCHED_IDLE)"}},

@@ -99,6 +99,7 @@ const std::vector<std::string>& setting_names() {
                                               "header-timeout",
                                               "keep-alive-timeout",
                                               "io-timeout",
+                                              "http-workers",
                                               "tls-cert",
                                               "tls-key",
                                               "worker-nice",
@@ -149,6 +150,8 @@ void apply_setting(ServerConfig& config, std::string_view name, std::string_view
     (name == "header-timeout"       ? config.header_timeout
      : name == "keep-alive-timeout" ? config.keep_alive_timeout
                                     : config.io_timeout) = s;
+  } else if (name == "http-workers") {
+    config.http_workers = parse_unsigned(value, 256, source);
   } else if (name == "tls-cert" || name == "tls-key") {
     if (value.empty()) throw std::invalid_argument(std::string(source) + ": empty path");
     (name == "tls-cert" ? config.tls_cert : config.tls_key) = std::string(value);
@@ -225,6 +228,7 @@ std::string setting_value(const ServerConfig& config, std::string_view name) {
   if (name == "header-timeout") return nlohmann::json(config.header_timeout).dump();
   if (name == "keep-alive-timeout") return nlohmann::json(config.keep_alive_timeout).dump();
   if (name == "io-timeout") return nlohmann::json(config.io_timeout).dump();
+  if (name == "http-workers") return std::to_string(config.http_workers);
   if (name == "tls-cert") return config.tls_cert;
   if (name == "tls-key") return config.tls_key;
   if (name == "worker-nice") {

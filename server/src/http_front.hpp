@@ -2,10 +2,13 @@
 // The service's HTTP front: how connections are accepted, read and kept, around cpp-httplib's
 // request parsing and routing (Server::process_request).
 //
-// Serving model. Every open connection has its own thread (a thread pool that grows on demand
-// up to the connection cap and shrinks back to `warm_threads` when idle), so a connection that
-// waits (an event stream following a job, a keep-alive client between requests, a slow client)
-// never delays another one. The limits that keep that bounded:
+// Serving model. Plain connections between requests wait in one epoll set, costing no thread;
+// a request whose head is in is answered by one of a few worker threads, in arrival order
+// (ConnectionPoller, connection_poller.hpp). Requests that hold a thread for long get one of
+// their own from a pool that grows on demand: event streams, bodies still arriving, and
+// requests the busy workers left waiting past a stall limit (a worker stuck in a slow store).
+// TLS connections keep a thread each for their whole life (blocking OpenSSL reads and writes).
+// The limits that keep that bounded:
 //  - max_connections: connections open at once; one more is answered 503 with Retry-After and
 //    closed (on TLS it is closed without an answer: no handshake is spent on it);
 //  - header_timeout: the request line and headers must arrive within this time of the request's
@@ -13,8 +16,8 @@
 //  - keep_alive_timeout: an idle keep-alive connection is closed after this long;
 //  - io_timeout: a body read or an answer write that makes no progress for this long ends the
 //    connection.
-// Idle connections wait in poll() (no busy polling) on their socket and on a wake-up descriptor
-// that stop() raises, so a shutdown closes them at once.
+// A shutdown closes waiting connections at once; reads in progress end on a wake-up
+// descriptor that stop raises.
 //
 // TLS (optional): an SSL_CTX from the certificate and key files; the handshake must complete
 // within header_timeout.
@@ -23,19 +26,19 @@
 
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <functional>
-#include <list>
-#include <mutex>
+#include <memory>
 #include <string>
-#include <thread>
+#include <string_view>
 
 // After Eigen (through the core headers): <resolv.h>, which httplib.h includes, defines `_res`.
 #include <httplib.h>
 #include <openssl/ssl.h>
+
+#include "connection_poller.hpp"
+#include "connection_stream.hpp"
 
 namespace ehatune::server::detail {
 
@@ -45,6 +48,7 @@ struct FrontLimits {
   std::chrono::milliseconds keep_alive_timeout{5000};  ///< idle between requests
   std::chrono::milliseconds io_timeout{10000};         ///< a body read / answer write stalled
   std::size_t warm_threads = 16;                       ///< connection threads kept when idle
+  std::size_t workers = 2;  ///< threads answering the requests of plain connections
   int retry_after_seconds = 5;
 };
 
@@ -54,35 +58,16 @@ struct FrontStats {
   std::uint64_t accepted_connections = 0;
   std::uint64_t refused_connections = 0;  ///< over max_connections
   std::uint64_t header_timeouts = 0;      ///< 408: headers too slow
-};
-
-/// A thread per connection: grows on demand up to `max_threads`, keeps `warm` idle threads.
-class ConnectionThreads final : public httplib::TaskQueue {
- public:
-  ConnectionThreads(std::size_t warm, std::size_t max_threads);
-  ~ConnectionThreads() override;
-  void enqueue(std::function<void()> fn) override;
-  void shutdown() override;
-
- private:
-  void work();
-  void reap();  // joins the threads that ended; under mutex_
-
-  std::size_t warm_;
-  std::size_t max_threads_;
-  std::mutex mutex_;
-  std::condition_variable ready_;
-  std::deque<std::function<void()>> jobs_;
-  std::list<std::thread> threads_;
-  std::list<std::thread> ended_;
-  std::size_t idle_ = 0;
-  bool stop_ = false;
+  std::uint64_t own_thread_requests = 0;  ///< event streams, bodies still arriving (plain HTTP)
+  std::uint64_t stalled_requests = 0;     ///< left waiting by busy workers, then given a thread
 };
 
 class FrontServer final : public httplib::Server {
  public:
-  /// `tls`: nullptr for plain HTTP; otherwise the server owns it (SSL_CTX_free).
-  FrontServer(FrontLimits limits, SSL_CTX* tls);
+  /// `tls`: nullptr for plain HTTP; otherwise the server owns it (SSL_CTX_free). `lasting`:
+  /// whether a request (its head: request line and headers) holds its thread for long, like an
+  /// event stream; such requests get a thread of their own.
+  FrontServer(FrontLimits limits, SSL_CTX* tls, ConnectionPoller::Lasting lasting);
   ~FrontServer() override;
   FrontServer(const FrontServer&) = delete;
   FrontServer& operator=(const FrontServer&) = delete;
@@ -96,8 +81,17 @@ class FrontServer final : public httplib::Server {
   [[nodiscard]] bool tls() const { return tls_ != nullptr; }
 
  private:
+  class AcceptTasks;
   bool process_and_close_socket(socket_t sock) override;
   void refuse(socket_t sock);
+  /// One request on `stream`; whether the connection may carry another.
+  bool serve_request(ConnectionStream& stream, bool last);
+  /// The requests whose heads are buffered on a polled connection.
+  bool serve_polled(PolledConnection& c);
+  /// A TLS connection, on its own thread for its whole life.
+  bool serve_tls(socket_t sock);
+  /// The 408 answer of a head that did not arrive within header_timeout.
+  [[nodiscard]] std::string timeout_answer() const;
 
   FrontLimits limits_;
   SSL_CTX* tls_;
@@ -106,6 +100,7 @@ class FrontServer final : public httplib::Server {
   std::atomic<std::uint64_t> accepted_{0};
   std::atomic<std::uint64_t> refused_{0};
   std::atomic<std::uint64_t> header_timeouts_{0};
+  std::unique_ptr<ConnectionPoller> poller_;  ///< plain connections (none with TLS)
 };
 
 /// An SSL_CTX for a server certificate (chain) and private key in PEM files, TLS 1.2 at least.

@@ -87,6 +87,11 @@ detail::FrontLimits front_limits(const ServerConfig& c) {
   l.keep_alive_timeout = to_ms(c.keep_alive_timeout);
   l.io_timeout = to_ms(c.io_timeout);
   l.warm_threads = c.http_threads;
+  // Twice the cores by default: a worker that the scheduler sets aside for a job's thread (or
+  // that waits in a send) leaves the others to take requests.
+  l.workers = c.http_workers > 0
+                  ? c.http_workers
+                  : std::clamp<std::size_t>(2 * std::thread::hardware_concurrency(), 4, 64);
   l.retry_after_seconds = c.retry_after_seconds;
   return l;
 }
@@ -96,6 +101,19 @@ ManagerOptions manager_options(const ServerConfig& c, TuningRunner runner) {
   o.worker_nice = c.worker_nice;
   o.worker_idle = c.worker_idle;
   return o;
+}
+
+/// Whether a request head (its line and headers) asks for an event stream, which holds its
+/// thread while it follows the job.
+bool asks_for_event_stream(std::string_view head) {
+  if (!head.starts_with("GET ")) return false;
+  std::string_view target = head.substr(4);
+  target = target.substr(0, target.find_first_of(" \r\n"));
+  const std::string route = match_route_path(target.substr(0, target.find('?')));
+  for (const Route& r : routes()) {
+    if (r.operation == Operation::job_events) return route == r.path;
+  }
+  return false;
 }
 
 SSL_CTX* tls_context(const ServerConfig& c) {
@@ -133,7 +151,7 @@ struct Service::Impl {
         api(detail::ApiContext{&config, &jobs, &sync, &metrics, sync_cancel, &sync_plant_steps,
                                [this] { return stopping.load(); }, &open_streams,
                                [this] { return front_metrics(); }}),
-        http(front_limits(config), tls_context(config)) {
+        http(front_limits(config), tls_context(config), asks_for_event_stream) {
     configure_http();
     register_routes();
   }
@@ -154,6 +172,12 @@ struct Service::Impl {
            "Connections answered 503 over max-connections.", f.refused_connections);
     metric("ehatune_http_header_timeouts_total", "counter",
            "Requests whose headers did not arrive within header-timeout.", f.header_timeouts);
+    metric("ehatune_http_own_thread_requests_total", "counter",
+           "Requests given a thread of their own: event streams, bodies still arriving.",
+           f.own_thread_requests);
+    metric("ehatune_http_stalled_requests_total", "counter",
+           "Requests that waited 50 ms for a busy worker, then got a thread.",
+           f.stalled_requests);
     metric("ehatune_event_streams", "gauge", "Event streams being followed.", open_streams.load());
     return out;
   }
@@ -401,6 +425,7 @@ void Service::listen() {
   Impl& s = *impl_;
   s.listening = true;
   if (!s.stopping) s.http.listen_after_bind();
+  s.access_log.flush();  // every request answered is in the log once listen() returns
   s.listening = false;
 }
 

@@ -45,6 +45,8 @@ struct ServerConfig {
   // The HTTP front (README "HTTP API", Limits; http_front.hpp).
   std::size_t max_connections = 1024;   ///< open at once; one more is answered 503 and closed
   std::size_t max_event_streams = 256;  ///< event-stream followers at once; beyond: 503
+  /// Threads answering requests of plain connections (0: twice the cores, in [4, 64]).
+  std::size_t http_workers = 0;
   double header_timeout = 5.0;          ///< [s] request line + headers from the first byte; 408
   double keep_alive_timeout = 5.0;      ///< [s] an idle keep-alive connection is closed after this
   double io_timeout = 10.0;             ///< [s] a stalled body read or answer write: closed
@@ -67,7 +69,7 @@ struct ServerConfig {
 /// `_`) and `name = value` lines of a config file (config_file.hpp): host, port, threads,
 /// max-running-jobs, queue-limit, data-dir, db, checkpoint-every, checkpoint-seconds, retention,
 /// auth-tokens, max-connections, max-event-streams, header-timeout, keep-alive-timeout,
-/// io-timeout, tls-cert, tls-key, worker-nice.
+/// io-timeout, http-workers, tls-cert, tls-key, worker-nice.
 [[nodiscard]] const std::vector<std::string>& setting_names();
 
 /// Sets `name` (one of setting_names()) from text. `source` names where the value came from in
