@@ -10,7 +10,7 @@ EHATUNE_PACKAGES=(
   build-essential cmake pkg-config curl ca-certificates
   libeigen3-dev libtbb-dev nlohmann-json3-dev libcpp-httplib-dev libsqlite3-dev
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcli11-dev
-  libjs-chart.js libpq-dev libssl-dev
+  libjs-chart.js libpq-dev libssl-dev libxxhash-dev
 )
 # What only the tests need besides: systemd-analyze verifies deploy/ehatune.service, script(1)
 # gives the CLI tests a pseudo-terminal, python3-jsonschema checks openapi.json's JobSpec against
