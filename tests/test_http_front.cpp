@@ -2,7 +2,8 @@
 // connections while /healthz, a status read and a submission answer; the header, keep-alive and
 // connection limits with their answers; keep-alive connections serving several requests; ETag
 // and 304 on job, history and result documents; reads that answer while the store is blocked in
-// a write; SIGTERM ending an open event stream with a `stopping` event. Functional, not timed:
+// a write, also when that write holds the only worker; uploads still arriving and heads that
+// come in pieces; SIGTERM ending an open event stream with a `stopping` event. Functional, not timed:
 // every wait is bounded, and nothing is asserted about how fast.
 
 #include <gtest/gtest.h>
@@ -428,6 +429,99 @@ TEST(HttpFront, ReadsAnswerWhileASubmissionIsStuckInTheStore) {
   EXPECT_EQ(stuck.wait_for(0s), std::future_status::timeout) << "the submission did not wait";
   store->release();
   EXPECT_EQ(stuck.get(), 201);
+}
+
+/// A counter of /metrics.
+std::uint64_t metric(httplib::Client& c, const std::string& name) {
+  const auto r = c.Get("/metrics");
+  EXPECT_TRUE(r);
+  if (!r) return 0;
+  std::smatch match;
+  EXPECT_TRUE(std::regex_search(r->body, match, std::regex("\n" + name + " (\\d+)\n")))
+      << name;
+  return match.empty() ? 0 : std::stoull(match[1]);
+}
+
+TEST(HttpFront, WithItsOnlyWorkerStuckInTheStoreReadsGetThreadsOfTheirOwn) {
+  TempDir dir;
+  server::SqliteStoreOptions db;
+  db.path = dir.file("jobs.db");
+  auto owned = std::make_unique<BlockingStore>(server::open_sqlite_job_store(db));
+  BlockingStore* store = owned.get();
+  server::ServerConfig config = test_config();
+  config.http_workers = 1;
+  TestServer server(config, server::ServiceOptions{nullptr, std::move(owned), {}});
+  httplib::Client c = server.client();
+  const std::string done = submit(c, small_spec(2, 2, 0.01));
+  wait_until_finished(c, done);
+  const std::uint64_t stalled_before = metric(c, "ehatune_http_stalled_requests_total");
+
+  // A submission whose head and body come in one segment: the one worker answers it, and waits
+  // in the store.
+  store->arm();
+  Raw stuck(server.port());
+  const std::string body = small_spec(2, 1, 0.01).dump();
+  stuck.send("POST /v1/jobs HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
+             "Content-Length: " +
+             std::to_string(body.size()) + "\r\n\r\n" + body);
+  store->wait_entered();
+  for (const std::string& path : std::vector<std::string>{
+           "/healthz", "/readyz", "/v1/jobs/" + done, "/v1/jobs/" + done + "/history"}) {
+    const auto r = c.Get(path);
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, 200) << path << ": " << r->body;
+  }
+  EXPECT_GE(metric(c, "ehatune_http_stalled_requests_total"), stalled_before + 4)
+      << "the reads waited for the stuck worker and were moved to threads of their own";
+  stuck.pump();
+  EXPECT_TRUE(stuck.data().empty()) << "the submission did not wait: " << stuck.data();
+  store->release();
+  const std::string created = stuck.next_answer();
+  EXPECT_EQ(created.rfind("HTTP/1.1 201", 0), 0u) << created;
+}
+
+TEST(HttpFront, AnUploadStillArrivingHasAThreadOfItsOwnAndHeadsMayComeInPieces) {
+  server::ServerConfig config = test_config();
+  config.http_workers = 1;
+  TestServer server(config);
+  httplib::Client c = server.client();
+  const std::uint64_t own_before = metric(c, "ehatune_http_own_thread_requests_total");
+
+  // Half a body: the upload waits for the rest on a thread of its own, not on the worker.
+  Raw upload(server.port());
+  const std::string body = small_spec(2, 1, 0.01).dump();
+  upload.send("POST /v1/jobs HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
+              "Content-Length: " +
+              std::to_string(body.size()) + "\r\n\r\n" + body.substr(0, body.size() / 2));
+  // A head one byte at a time on another connection, then two requests pipelined in one
+  // segment behind it (a POST with its body, then a GET): answered in order.
+  Raw pieces(server.port());
+  const std::string head = "GET /healthz HTTP/1.1\r\nHost: t\r\n\r\n";
+  for (const char byte : head) {
+    pieces.send(std::string(1, byte));
+    std::this_thread::sleep_for(1ms);
+  }
+  const std::string healthy = pieces.next_answer();
+  EXPECT_EQ(healthy.rfind("HTTP/1.1 200", 0), 0u) << healthy;
+  const std::string simulate = json{{"simulation", {{"duration", 0.01}}}}.dump();
+  pieces.send("POST /v1/simulate HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
+              "Content-Length: " +
+              std::to_string(simulate.size()) + "\r\n\r\n" + simulate +
+              "GET /v1/jobs?limit=1 HTTP/1.1\r\nHost: t\r\n\r\n");
+  const std::string simulated = pieces.next_answer();
+  EXPECT_EQ(simulated.rfind("HTTP/1.1 200", 0), 0u) << simulated;
+  EXPECT_NE(simulated.find("\"metrics\""), std::string::npos) << simulated;
+  const std::string listed = pieces.next_answer();
+  EXPECT_EQ(listed.rfind("HTTP/1.1 200", 0), 0u) << listed;
+  EXPECT_NE(listed.find("\"jobs\""), std::string::npos) << listed;
+
+  upload.pump();
+  EXPECT_TRUE(upload.data().empty()) << "answered before its body came: " << upload.data();
+  upload.send(body.substr(body.size() / 2));
+  const std::string created = upload.next_answer();
+  EXPECT_EQ(created.rfind("HTTP/1.1 201", 0), 0u) << created;
+  EXPECT_EQ(metric(c, "ehatune_http_own_thread_requests_total"), own_before + 1)
+      << "the upload alone had a thread of its own";
 }
 
 /// Checks the history pages of a finished job against its result's history (what `ehatune
