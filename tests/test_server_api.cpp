@@ -345,6 +345,10 @@ TEST(ServerApi, TheResultIs409UntilTheJobHasFinished) {
   ASSERT_TRUE(early);
   EXPECT_EQ(early->status, 409);
   EXPECT_EQ(json::parse(early->body).at("error").at("code"), "job_not_finished");
+  // Cancelled once it has run an iteration (a job cancelled while queued has no result).
+  wait_for_job(client, id, [](const json& j) {
+    return j.at("status") == "running" && j.at("progress").at("iteration").get<int>() >= 1;
+  });
   client.Delete(("/v1/jobs/" + id).c_str());
   wait_until_finished(client, id);
   const auto late = client.Get(("/v1/jobs/" + id + "/result").c_str());

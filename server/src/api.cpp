@@ -515,7 +515,10 @@ void Api::cancel_job(const httplib::Request& req, httplib::Response& res) {
     }
   }
   const CancelResult r = c_.jobs->cancel(id);
-  const JobSummary job = *c_.jobs->find(id);
+  const std::optional<JobSummary> found = c_.jobs->find(id);
+  // Purged meanwhile (by a purge or the retention sweep racing this cancellation): gone.
+  if (!found) throw ApiError(404, "job_not_found", "no job \"" + id + "\"");
+  const JobSummary& job = *found;
   switch (r) {
     case CancelResult::not_found:
       throw ApiError(404, "job_not_found", "no job \"" + id + "\"");
