@@ -545,10 +545,10 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
   const wire::ExportFormat format = export_format(req, {"json", "csv"});
   // Status before history: once finished, the history read after it is complete.
   const std::shared_ptr<const JobSummary> job = existing_job(req);
-  const auto entries = c_.jobs->history(job->id, since);
-  if (!entries) throw ApiError(404, "job_not_found", "no job \"" + job->id + "\"");  // purged
-  const std::size_t next = entries->empty() ? since : entries->back().iteration;
+  const auto purged = [&] { return ApiError(404, "job_not_found", "no job \"" + job->id + "\""); };
   if (format == wire::ExportFormat::csv) {
+    const auto entries = c_.jobs->history(job->id, since);
+    if (!entries) throw purged();
     json history = json::array();
     for (const HistoryEntry& e : *entries) history.push_back(json::parse(e.json));
     std::vector<std::string> tuned;
@@ -561,14 +561,16 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
   // The entries' texts spliced in as they were recorded: {"history":[...], then the other keys
   // in the order a JSON object of them serialises ("history" sorts first), so the bytes are
   // those of serialising the whole document.
+  std::string body = "{\"history\":";
+  const std::optional<std::size_t> last = c_.jobs->append_history(job->id, since, body);
+  if (!last) throw purged();
+  const std::size_t next = *last;
   const std::string rest = json{{"id", job->id},
                                 {"status", to_string(job->status)},
                                 {"since", since},
                                 {"next_since", next},
                                 {"iterations", job->progress.iterations}}
                                .dump(-1, ' ', false, json::error_handler_t::replace);
-  std::string body = "{\"history\":";
-  body += history_array(*entries);
   body += ',';
   body.append(rest, 1, std::string::npos);
   send_tagged_text(req, res, std::move(body));

@@ -4,6 +4,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -100,11 +101,45 @@ ssize_t ConnectionStream::write(const char* ptr, size_t size) {
     return static_cast<ssize_t>(size);
   }
   if (!held_.empty()) {
-    held_.append(data);
-    const bool ok = flush();
+    bool ok = false;
+    if (ssl_ == nullptr && size > kHoldLimit) {
+      ok = write_both(held_, data);  // a large body is not copied behind its header block
+      held_.clear();
+    } else {
+      held_.append(data);
+      ok = flush();
+    }
     return ok ? static_cast<ssize_t>(size) : -1;
   }
   return write_all(ptr, size);
+}
+
+bool ConnectionStream::write_both(std::string_view first, std::string_view second) {
+  std::array<iovec, 2> parts{iovec{const_cast<char*>(first.data()), first.size()},
+                             iovec{const_cast<char*>(second.data()), second.size()}};
+  std::size_t at = 0;  // the first part not sent whole
+  while (at < parts.size()) {
+    msghdr message{};
+    message.msg_iov = parts.data() + at;
+    message.msg_iovlen = parts.size() - at;
+    const ssize_t n = ::sendmsg(fd_, &message, MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n < 0 && (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK)) {
+      pollfd p{fd_, POLLOUT, 0};
+      if (::poll(&p, 1, to_poll_ms(io_timeout_)) <= 0 || (p.revents & (POLLERR | POLLHUP))) {
+        return false;
+      }
+      continue;
+    }
+    if (n <= 0) return false;
+    wrote_ = true;
+    auto sent = static_cast<std::size_t>(n);
+    while (at < parts.size() && sent >= parts[at].iov_len) sent -= parts[at++].iov_len;
+    if (at < parts.size()) {
+      parts[at].iov_base = static_cast<char*>(parts[at].iov_base) + sent;
+      parts[at].iov_len -= sent;
+    }
+  }
+  return true;
 }
 
 bool ConnectionStream::flush() {

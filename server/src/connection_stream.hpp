@@ -53,6 +53,8 @@ class ConnectionStream final : public httplib::Stream {
   /// Sends all of it, waiting (poll, up to io_timeout at a time) only while the socket's send
   /// buffer is full.
   ssize_t write_all(const char* ptr, size_t size);
+  /// Sends `first` then `second` in one system call where the socket takes them (plain only).
+  bool write_both(std::string_view first, std::string_view second);
 
   /// Waits up to `idle` for the next request's first byte; false on idle timeout, hang-up or
   /// wake-up.

@@ -190,6 +190,15 @@ struct JobManager::Impl {
                                [&](const HistoryEntry& e) { return e.iteration <= since; });
       return std::vector<HistoryEntry>(first, entries.end());
     }
+    /// after(since) appended to `out` as one JSON array; the last entry's iteration (or since).
+    std::size_t append_after(std::size_t since, std::string& out) const {
+      const std::lock_guard lock(mutex);
+      const auto first =
+          std::partition_point(entries.begin(), entries.end(),
+                               [&](const HistoryEntry& e) { return e.iteration <= since; });
+      append_history_array(std::span(first, entries.end()), out);
+      return first == entries.end() ? since : entries.back().iteration;
+    }
     void append(HistoryEntry entry) {
       const std::lock_guard lock(mutex);
       entries.push_back(std::move(entry));
@@ -775,6 +784,15 @@ std::optional<std::vector<HistoryEntry>> JobManager::history(const std::string& 
   // (queued, parked, finished, running on another replica): from the store's read path.
   if (const auto live = impl_->live_of(id)) return live->after(since);
   return impl_->store->history(id, since);
+}
+
+std::optional<std::size_t> JobManager::append_history(const std::string& id, std::size_t since,
+                                                      std::string& out) const {
+  if (const auto live = impl_->live_of(id)) return live->append_after(since, out);
+  const auto entries = impl_->store->history(id, since);
+  if (!entries) return std::nullopt;
+  append_history_array(*entries, out);
+  return entries->empty() ? since : entries->back().iteration;
 }
 
 std::optional<nlohmann::json> JobManager::result(const std::string& id) const {

@@ -49,9 +49,14 @@ HistoryEntry make_history_entry(std::size_t iteration, const nlohmann::json& ent
 }
 
 std::string history_array(const std::vector<HistoryEntry>& entries) {
-  std::size_t size = 2;
-  for (const HistoryEntry& e : entries) size += e.json.size() + 1;
   std::string out;
+  append_history_array(entries, out);
+  return out;
+}
+
+void append_history_array(std::span<const HistoryEntry> entries, std::string& out) {
+  std::size_t size = out.size() + 2;
+  for (const HistoryEntry& e : entries) size += e.json.size() + 1;
   out.reserve(size);
   out += '[';
   for (std::size_t i = 0; i < entries.size(); ++i) {
@@ -59,7 +64,6 @@ std::string history_array(const std::vector<HistoryEntry>& entries) {
     out += entries[i].json;
   }
   out += ']';
-  return out;
 }
 
 }  // namespace ehatune::server

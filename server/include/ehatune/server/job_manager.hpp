@@ -151,6 +151,11 @@ class JobManager {
   /// A job running here is answered from memory, any other from the store, with the same entries.
   [[nodiscard]] std::optional<std::vector<HistoryEntry>> history(const std::string& id,
                                                                  std::size_t since) const;
+  /// history(id, since) appended to `out` as one JSON array (append_history_array), without
+  /// copying the entries of a job running here; the iteration of the last entry (`since` when
+  /// none), nullopt for an unknown job.
+  std::optional<std::size_t> append_history(const std::string& id, std::size_t since,
+                                            std::string& out) const;
   /// The result document (parsed); nullopt for an unknown job or one without a result.
   [[nodiscard]] std::optional<nlohmann::json> result(const std::string& id) const;
   /// The result document's text as stored, for answers that send it unchanged.

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -100,6 +101,8 @@ struct HistoryEntry {
 /// `[e1,e2,...]`: the entries' texts spliced into one JSON array, byte-identical to dumping the
 /// parsed entries as an array.
 [[nodiscard]] std::string history_array(const std::vector<HistoryEntry>& entries);
+/// history_array(entries) appended to `out`.
+void append_history_array(std::span<const HistoryEntry> entries, std::string& out);
 
 /// One finished iteration as the store records it.
 struct IterationUpdate {
