@@ -3,8 +3,8 @@
 // connection limits with their answers; keep-alive connections serving several requests; ETag
 // and 304 on job, history and result documents; reads that answer while the store is blocked in
 // a write, also when that write holds the only worker; uploads still arriving and heads that
-// come in pieces; SIGTERM ending an open event stream with a `stopping` event. Functional, not timed:
-// every wait is bounded, and nothing is asserted about how fast.
+// come in pieces; SIGTERM ending an open event stream with a `stopping` event. Functional, not
+// timed: every wait is bounded, and nothing is asserted about how fast.
 
 #include <gtest/gtest.h>
 
@@ -279,17 +279,22 @@ TEST(HttpFront, SlowHeadersAre408IdleKeepAliveClosesAndTheConnectionCapAnswers50
   EXPECT_EQ(status, 200);
 }
 
+/// A counter of /metrics.
+std::uint64_t metric(httplib::Client& c, const std::string& name) {
+  const auto r = c.Get("/metrics");
+  EXPECT_TRUE(r);
+  if (!r) return 0;
+  std::smatch match;
+  EXPECT_TRUE(std::regex_search(r->body, match, std::regex("\n" + name + " (\\d+)\n"))) << name;
+  return match.empty() ? 0 : std::stoull(match[1]);
+}
+
 TEST(HttpFront, OneKeepAliveConnectionServesSeveralRequests) {
   TestServer server;
   httplib::Client c = server.client();
   const std::string id = submit(c, small_spec(2, 2, 0.01));
   wait_until_finished(c, id);
-  const auto connections = [&] {
-    const std::string m = c.Get("/metrics")->body;
-    std::smatch match;
-    EXPECT_TRUE(std::regex_search(m, match, std::regex("\nehatune_http_connections_total (\\d+)")));
-    return std::stoul(match[1]);
-  };
+  const auto connections = [&] { return metric(c, "ehatune_http_connections_total"); };
   const std::size_t before = connections();
 
   Raw k(server.port());
@@ -401,11 +406,16 @@ class BlockingStore final : public server::ForwardingJobStore {
   bool entered_ = false;
 };
 
-TEST(HttpFront, ReadsAnswerWhileASubmissionIsStuckInTheStore) {
-  TempDir dir;
+/// A SQLite store in `dir` behind a BlockingStore.
+std::unique_ptr<BlockingStore> blocking_sqlite_store(const TempDir& dir) {
   server::SqliteStoreOptions db;
   db.path = dir.file("jobs.db");
-  auto owned = std::make_unique<BlockingStore>(server::open_sqlite_job_store(db));
+  return std::make_unique<BlockingStore>(server::open_sqlite_job_store(db));
+}
+
+TEST(HttpFront, ReadsAnswerWhileASubmissionIsStuckInTheStore) {
+  TempDir dir;
+  auto owned = blocking_sqlite_store(dir);
   BlockingStore* store = owned.get();
   TestServer server(test_config(), server::ServiceOptions{nullptr, std::move(owned), {}});
   httplib::Client c = server.client();
@@ -431,22 +441,9 @@ TEST(HttpFront, ReadsAnswerWhileASubmissionIsStuckInTheStore) {
   EXPECT_EQ(stuck.get(), 201);
 }
 
-/// A counter of /metrics.
-std::uint64_t metric(httplib::Client& c, const std::string& name) {
-  const auto r = c.Get("/metrics");
-  EXPECT_TRUE(r);
-  if (!r) return 0;
-  std::smatch match;
-  EXPECT_TRUE(std::regex_search(r->body, match, std::regex("\n" + name + " (\\d+)\n")))
-      << name;
-  return match.empty() ? 0 : std::stoull(match[1]);
-}
-
 TEST(HttpFront, WithItsOnlyWorkerStuckInTheStoreReadsGetThreadsOfTheirOwn) {
   TempDir dir;
-  server::SqliteStoreOptions db;
-  db.path = dir.file("jobs.db");
-  auto owned = std::make_unique<BlockingStore>(server::open_sqlite_job_store(db));
+  auto owned = blocking_sqlite_store(dir);
   BlockingStore* store = owned.get();
   server::ServerConfig config = test_config();
   config.http_workers = 1;
@@ -461,12 +458,13 @@ TEST(HttpFront, WithItsOnlyWorkerStuckInTheStoreReadsGetThreadsOfTheirOwn) {
   store->arm();
   Raw stuck(server.port());
   const std::string body = small_spec(2, 1, 0.01).dump();
-  stuck.send("POST /v1/jobs HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
-             "Content-Length: " +
-             std::to_string(body.size()) + "\r\n\r\n" + body);
+  stuck.send(
+      "POST /v1/jobs HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
+      "Content-Length: " +
+      std::to_string(body.size()) + "\r\n\r\n" + body);
   store->wait_entered();
-  for (const std::string& path : std::vector<std::string>{
-           "/healthz", "/readyz", "/v1/jobs/" + done, "/v1/jobs/" + done + "/history"}) {
+  for (const std::string& path : std::vector<std::string>{"/healthz", "/readyz", "/v1/jobs/" + done,
+                                                          "/v1/jobs/" + done + "/history"}) {
     const auto r = c.Get(path);
     ASSERT_TRUE(r) << path;
     EXPECT_EQ(r->status, 200) << path << ": " << r->body;
@@ -490,9 +488,10 @@ TEST(HttpFront, AnUploadStillArrivingHasAThreadOfItsOwnAndHeadsMayComeInPieces) 
   // Half a body: the upload waits for the rest on a thread of its own, not on the worker.
   Raw upload(server.port());
   const std::string body = small_spec(2, 1, 0.01).dump();
-  upload.send("POST /v1/jobs HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
-              "Content-Length: " +
-              std::to_string(body.size()) + "\r\n\r\n" + body.substr(0, body.size() / 2));
+  upload.send(
+      "POST /v1/jobs HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
+      "Content-Length: " +
+      std::to_string(body.size()) + "\r\n\r\n" + body.substr(0, body.size() / 2));
   // A head one byte at a time on another connection, then two requests pipelined in one
   // segment behind it (a POST with its body, then a GET): answered in order.
   Raw pieces(server.port());
@@ -504,10 +503,11 @@ TEST(HttpFront, AnUploadStillArrivingHasAThreadOfItsOwnAndHeadsMayComeInPieces) 
   const std::string healthy = pieces.next_answer();
   EXPECT_EQ(healthy.rfind("HTTP/1.1 200", 0), 0u) << healthy;
   const std::string simulate = json{{"simulation", {{"duration", 0.01}}}}.dump();
-  pieces.send("POST /v1/simulate HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
-              "Content-Length: " +
-              std::to_string(simulate.size()) + "\r\n\r\n" + simulate +
-              "GET /v1/jobs?limit=1 HTTP/1.1\r\nHost: t\r\n\r\n");
+  pieces.send(
+      "POST /v1/simulate HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
+      "Content-Length: " +
+      std::to_string(simulate.size()) + "\r\n\r\n" + simulate +
+      "GET /v1/jobs?limit=1 HTTP/1.1\r\nHost: t\r\n\r\n");
   const std::string simulated = pieces.next_answer();
   EXPECT_EQ(simulated.rfind("HTTP/1.1 200", 0), 0u) << simulated;
   EXPECT_NE(simulated.find("\"metrics\""), std::string::npos) << simulated;

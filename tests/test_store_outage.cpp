@@ -334,6 +334,19 @@ class StuckStore final : public server::ForwardingJobStore {
   std::string stuck_;
 };
 
+/// A SQLite store in `dir` behind a StuckStore.
+std::unique_ptr<StuckStore> stuck_sqlite_store(const TempDir& dir) {
+  return std::make_unique<StuckStore>(
+      server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
+}
+
+/// GET `path` answers `status`.
+void expect_answer(httplib::Client& client, const std::string& path, int status) {
+  const auto r = client.Get(path.c_str());
+  ASSERT_TRUE(r) << path;
+  EXPECT_EQ(r->status, status) << path << ": " << r->body;
+}
+
 /// Releases the store's stuck write on scope exit: a failed check does not leave it stuck.
 struct Release {
   StuckStore& disk;
@@ -342,8 +355,7 @@ struct Release {
 
 TEST(StoreOutage, ReadsSubmissionsAndCancelsAnswerWhileAFinishOrACancelIsStuckInTheStore) {
   TempDir dir;
-  auto owned = std::make_unique<StuckStore>(
-      server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
+  auto owned = stuck_sqlite_store(dir);
   StuckStore& disk = *owned;
   server::ServiceOptions options;
   options.store = std::move(owned);
@@ -353,9 +365,7 @@ TEST(StoreOutage, ReadsSubmissionsAndCancelsAnswerWhileAFinishOrACancelIsStuckIn
   const Release release_at_exit{disk};
   auto client = server.client();
   const auto answers = [&](const std::string& path, int status) {
-    const auto r = client.Get(path.c_str());
-    ASSERT_TRUE(r) << path;
-    EXPECT_EQ(r->status, status) << path << ": " << r->body;
+    expect_answer(client, path, status);
   };
 
   // A job's end stuck in the store: it stays running; reads, /readyz, a submission (which
@@ -410,8 +420,7 @@ TEST(StoreOutage, ReadsSubmissionsAndCancelsAnswerWhileAFinishOrACancelIsStuckIn
 
 TEST(StoreOutage, ReadsListsAndSubmissionsAnswerWhileARunningJobsCancelOrAPurgeIsStuckInTheStore) {
   TempDir dir;
-  auto owned = std::make_unique<StuckStore>(
-      server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
+  auto owned = stuck_sqlite_store(dir);
   StuckStore& disk = *owned;
   server::ServiceOptions options;
   options.store = std::move(owned);
@@ -419,9 +428,7 @@ TEST(StoreOutage, ReadsListsAndSubmissionsAnswerWhileARunningJobsCancelOrAPurgeI
   const Release release_at_exit{disk};
   auto client = server.client();
   const auto answers = [&](const std::string& path, int status) {
-    const auto r = client.Get(path.c_str());
-    ASSERT_TRUE(r) << path;
-    EXPECT_EQ(r->status, status) << path << ": " << r->body;
+    expect_answer(client, path, status);
   };
   const auto in_background = [&](const std::string& path) {
     return std::async(std::launch::async, [&server, path] {
@@ -483,8 +490,7 @@ TEST(StoreOutage, ReadsListsAndSubmissionsAnswerWhileARunningJobsCancelOrAPurgeI
 
 TEST(StoreOutage, ARefusedCancelFlagLeavesTheJobRunningAndOneStuckWhileItEndsSaysItFinished) {
   TempDir dir;
-  auto owned = std::make_unique<StuckStore>(
-      server::open_sqlite_job_store(sqlite_options(dir.file("jobs.db"))));
+  auto owned = stuck_sqlite_store(dir);
   StuckStore& disk = *owned;
   JobManager m(quick_retries(), std::move(owned));
   const Release release_at_exit{disk};
