@@ -31,12 +31,29 @@ if [ "$fuzz_seconds" != 0 ]; then
     -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DEHATUNE_BUILD_FUZZERS=ON \
     -DEHATUNE_BUILD_TESTS=OFF -DEHATUNE_BUILD_BENCHMARKS=OFF "${launcher[@]}" > /dev/null
   cmake --build "$fuzz_build" --target "${fuzz_targets[@]}" -j "$(nproc)"
+  # The three run side by side (each is one thread), each into a log of its own: the smoke takes
+  # EHATUNE_FUZZ_SECONDS of wall time, not three times that.
+  pids=()
   for target in "${fuzz_targets[@]}"; do
     mkdir -p "$fuzz_build/corpus-$target"
     "$fuzz_build/fuzz/$target" -max_total_time="$fuzz_seconds" -rss_limit_mb=2048 -timeout=10 \
       -print_final_stats=1 -artifact_prefix="$fuzz_build/$target-" \
-      "$fuzz_build/corpus-$target" "$EHATUNE_ROOT/fuzz/corpus/$target"
+      "$fuzz_build/corpus-$target" "$EHATUNE_ROOT/fuzz/corpus/$target" \
+      > "$fuzz_build/$target.log" 2>&1 &
+    pids+=($!)
   done
+  fuzz_failed=0
+  for i in "${!fuzz_targets[@]}"; do
+    target="${fuzz_targets[$i]}"
+    if wait "${pids[$i]}"; then
+      echo "ehatune: $target: no crash in ${fuzz_seconds} s ($(grep -o 'stat::number_of_executed_units: *[0-9]*' "$fuzz_build/$target.log" | grep -o '[0-9]*$') runs)"
+    else
+      echo "ehatune: $target failed; its log ($fuzz_build/$target.log):" >&2
+      cat "$fuzz_build/$target.log" >&2
+      fuzz_failed=1
+    fi
+  done
+  [ "$fuzz_failed" -eq 0 ] || exit 1
 fi
 
 # Tests write only under their own temporary directories, builds only under build*/: inside a git
