@@ -75,7 +75,7 @@ OptionSpec serve_setting(const std::string& name) {
       {"http-workers", {"N", "threads answering requests (0: twice the cores, 4 to 64)"}},
       {"tls-cert", {"FILE", "PEM certificate chain: serve HTTPS only"}},
       {"tls-key", {"FILE", "PEM private key of --tls-cert"}},
-      {"worker-nice", {"N", "nice value of the tuning threads (10), or idle (SCHED_IDLE)"}},
+      {"worker-nice", {"N", "nice value of the tuning threads (19), or idle (SCHED_IDLE)"}},
   };
   const auto it = help.find(name);
   // A setting the server adds later than this table still gets its flag, with a generic line.

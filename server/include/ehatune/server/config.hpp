@@ -54,7 +54,9 @@ struct ServerConfig {
   std::string tls_key;                  ///< PEM private key of tls_cert
   /// Nice increment of the job runners and their oneTBB workers (0..19), so that HTTP requests
   /// never queue behind simulations on a busy machine; 0 leaves them at the service's priority.
-  int worker_nice = 10;
+  /// 19 by default: at 10 the jobs' threads still took slices that put about 1 ms on the p99 of
+  /// polls under load (bench/load_polling.sh); an idle machine gives them every cycle either way.
+  int worker_nice = 19;
   /// Setting `worker-nice idle`: the runners and their workers run SCHED_IDLE instead, only
   /// when a CPU has nothing else to run (a waking HTTP thread preempts them at once). On a
   /// machine busy with other work the jobs then crawl.
