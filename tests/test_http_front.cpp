@@ -1,7 +1,8 @@
 // The HTTP front under real clients (issue 9): hundreds of event-stream followers and half-open
 // connections while /healthz, a status read and a submission answer; the header, keep-alive and
 // connection limits with their answers; keep-alive connections serving several requests; ETag
-// and 304 on job, history and result documents; reads that answer while the store is blocked in
+// and 304 on job, history and result documents, history pages that follow a running job's
+// entries; reads that answer while the store is blocked in
 // a write, also when that write holds the only worker; uploads still arriving and heads that
 // come in pieces; SIGTERM ending an open event stream with a `stopping` event. Functional, not
 // timed: every wait is bounded, and nothing is asserted about how fast.
@@ -368,6 +369,77 @@ TEST(HttpFront, JobHistoryAndResultCarryETagsAndIfNoneMatchAnswers304) {
   }
   EXPECT_NE(c.Get(path + "/history?since=1")->get_header_value("ETag"),
             c.Get(path + "/history")->get_header_value("ETag"));
+}
+
+/// Lets a job's iterations through one at a time: after each one is recorded, its runner waits
+/// for the next permit.
+class Stepper {
+ public:
+  server::TuningRunner runner() {
+    return [this](const JobSpec& spec, const TuningControl& control) {
+      TuningControl stepped = control;
+      stepped.on_iteration = [this, &control](const IterationReport& r, const SwarmState& s) {
+        control.on_iteration(r, s);
+        std::unique_lock lock(mutex_);
+        permitted_.wait(lock, [&] { return permits_ > 0 || control.cancel.cancelled(); });
+        if (permits_ > 0) --permits_;
+      };
+      return run_tuning(spec, stepped);
+    };
+  }
+  void permit(int n = 1) {
+    const std::lock_guard lock(mutex_);
+    permits_ += n;
+    permitted_.notify_all();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable permitted_;
+  int permits_ = 0;
+};
+
+TEST(HttpFront, AHistoryPageFollowsEachNewEntryOfARunningJobAndStaysOnceItFinished) {
+  Stepper stepper;
+  TestServer server(test_config(), server::ServiceOptions{nullptr, nullptr, stepper.runner()});
+  httplib::Client c = server.client();
+  const std::string id = submit(c, small_spec(2, 4, 0.01));
+  const std::string page = "/v1/jobs/" + id + "/history?since=0";
+  std::vector<json> seen;  // the entries of each page, as iterations came
+  std::string last_tag;
+  for (int iteration = 1; iteration <= 4; ++iteration) {
+    wait_for_job(c, id, [&](const json& j) {
+      return j.at("progress").at("iteration").get<int>() >= iteration;
+    });
+    const auto first = c.Get(page);
+    const auto again = c.Get(page);  // the same page, made once
+    ASSERT_TRUE(first && again);
+    EXPECT_EQ(again->body, first->body);
+    EXPECT_EQ(again->get_header_value("ETag"), first->get_header_value("ETag"));
+    EXPECT_NE(first->get_header_value("ETag"), last_tag) << "iteration " << iteration;
+    last_tag = first->get_header_value("ETag");
+    const json doc = json::parse(first->body);
+    EXPECT_EQ(first->body, doc.dump());
+    ASSERT_GE(doc.at("history").size(), static_cast<std::size_t>(iteration)) << first->body;
+    for (std::size_t i = 0; i < seen.size(); ++i) {
+      EXPECT_EQ(doc.at("history")[i], seen[i]) << "entry " << i << " changed";
+    }
+    seen.assign(doc.at("history").begin(), doc.at("history").end());
+    stepper.permit();
+  }
+  stepper.permit(8);
+  const json finished = wait_until_finished(c, id);
+  EXPECT_EQ(finished.at("status"), "succeeded");
+  const auto done = c.Get(page);
+  const auto done_again = c.Get(page + "&format=json");
+  ASSERT_TRUE(done && done_again);
+  EXPECT_EQ(done_again->body, done->body);
+  const json final_page = json::parse(done->body);
+  EXPECT_EQ(final_page.at("status"), "succeeded");
+  ASSERT_EQ(final_page.at("history").size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(final_page.at("history")[i], seen[i]);
+  const json result = get_json(c, "/v1/jobs/" + id + "/result");
+  EXPECT_EQ(final_page.at("history"), result.at("history"));
 }
 
 /// A store whose insert() waits, once armed, until released: a submission stuck in a write.

@@ -558,6 +558,24 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
     send_export(res, format, wire::history_csv(history, tuned), job->id + "-history.csv");
     return;
   }
+  // The page of a finished job never changes; a running job's changes with each entry. Read
+  // before the page is made: the page has at least these entries.
+  const std::optional<std::size_t> recorded = c_.jobs->recorded_entries(job->id);
+  const bool cacheable = recorded.has_value() || is_finished(job->status);
+  if (cacheable) {
+    std::shared_ptr<const HistoryPage> page;
+    {
+      const std::lock_guard lock(pages_mutex_);
+      const auto it = pages_.find(job->id);
+      if (it != pages_.end()) page = it->second;
+    }
+    if (page && page->summary == job && page->since == since && page->recorded == recorded) {
+      if (not_modified(req, res, page->tag)) return;
+      res.status = 200;
+      res.set_content(page->body, "application/json");
+      return;
+    }
+  }
   // The entries' texts spliced in as they were recorded: {"history":[...], then the other keys
   // in the order a JSON object of them serialises ("history" sorts first), so the bytes are
   // those of serialising the whole document.
@@ -573,7 +591,30 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
                                .dump(-1, ' ', false, json::error_handler_t::replace);
   body += ',';
   body.append(rest, 1, std::string::npos);
-  send_tagged_text(req, res, std::move(body));
+  if (!cacheable) {
+    send_tagged_text(req, res, std::move(body));
+    return;
+  }
+  auto page = std::make_shared<HistoryPage>();
+  page->summary = job;
+  page->since = since;
+  page->recorded = recorded;
+  page->tag = "\"" + hash_hex(body) + "\"";
+  page->body = std::move(body);
+  if (page->body.size() <= kPageCacheBytes / 8) {
+    const std::lock_guard lock(pages_mutex_);
+    if (pages_.size() >= kDocumentCacheSize || pages_bytes_ + page->body.size() > kPageCacheBytes) {
+      pages_.clear();
+      pages_bytes_ = 0;
+    }
+    auto& slot = pages_[job->id];
+    if (slot) pages_bytes_ -= slot->body.size();
+    slot = page;
+    pages_bytes_ += page->body.size();
+  }
+  if (not_modified(req, res, page->tag)) return;
+  res.status = 200;
+  res.set_content(page->body, "application/json");
 }
 
 void Api::job_result(const httplib::Request& req, httplib::Response& res) {

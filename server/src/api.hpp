@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <unordered_map>
 
@@ -77,6 +78,21 @@ class Api {
   static constexpr std::size_t kDocumentCacheSize = 1024;
   std::mutex documents_mutex_;
   std::unordered_map<std::string, std::shared_ptr<const JobDocument>> documents_;
+  /// The history page last made for a job (GET /v1/jobs/{id}/history?since=N as JSON), kept
+  /// while the job's version, N and the entries recorded so far are those it was made of:
+  /// pollers that are up to date ask for the same page until the next entry comes.
+  struct HistoryPage {
+    std::shared_ptr<const JobSummary> summary;  ///< the version it was made of
+    std::size_t since = 0;
+    std::optional<std::size_t> recorded;  ///< entries of the job running here then (none: finished)
+    std::string body;
+    std::string tag;  ///< its strong ETag
+  };
+  /// At most this many bytes of pages are kept (then they are dropped and made again).
+  static constexpr std::size_t kPageCacheBytes = std::size_t{32} << 20;
+  std::mutex pages_mutex_;
+  std::unordered_map<std::string, std::shared_ptr<const HistoryPage>> pages_;
+  std::size_t pages_bytes_ = 0;
   /// Reads a JSON body within the size limit (413), checks its media type (415).
   std::string json_body(const httplib::Request& req, httplib::Response& res,
                         const httplib::ContentReader& body) const;

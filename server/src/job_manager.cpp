@@ -203,6 +203,10 @@ struct JobManager::Impl {
       const std::lock_guard lock(mutex);
       entries.push_back(std::move(entry));
     }
+    std::size_t size() const {
+      const std::lock_guard lock(mutex);
+      return entries.size();
+    }
   };
   /// The live histories by job id. Taken alone, or inside `mutex` (never the other way round).
   mutable std::mutex live_mutex;
@@ -784,6 +788,11 @@ std::optional<std::vector<HistoryEntry>> JobManager::history(const std::string& 
   // (queued, parked, finished, running on another replica): from the store's read path.
   if (const auto live = impl_->live_of(id)) return live->after(since);
   return impl_->store->history(id, since);
+}
+
+std::optional<std::size_t> JobManager::recorded_entries(const std::string& id) const {
+  if (const auto live = impl_->live_of(id)) return live->size();
+  return std::nullopt;
 }
 
 std::optional<std::size_t> JobManager::append_history(const std::string& id, std::size_t since,

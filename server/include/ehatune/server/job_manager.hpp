@@ -156,6 +156,9 @@ class JobManager {
   /// none), nullopt for an unknown job.
   std::optional<std::size_t> append_history(const std::string& id, std::size_t since,
                                             std::string& out) const;
+  /// How many history entries a job running here has recorded (they only grow while it runs);
+  /// nullopt for a job not running here.
+  [[nodiscard]] std::optional<std::size_t> recorded_entries(const std::string& id) const;
   /// The result document (parsed); nullopt for an unknown job or one without a result.
   [[nodiscard]] std::optional<nlohmann::json> result(const std::string& id) const;
   /// The result document's text as stored, for answers that send it unchanged.
