@@ -6,7 +6,6 @@
 // Run: ./build/bench/ehatune_bench_paper   (built when pagmo2, libpagmo-dev, is installed)
 
 #include <benchmark/benchmark.h>
-#include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
@@ -21,6 +20,7 @@
 
 #include "ehatune/core/job.hpp"
 #include "ehatune/core/lane_engine.hpp"
+#include "process_cpu.hpp"
 
 namespace {
 
@@ -31,16 +31,7 @@ std::map<std::string, double>& seconds() {
   return s;
 }
 
-/// CPU seconds of the whole process so far (all threads): a figure that a loaded machine
-/// inflates far less than wall time.
-double process_cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  const auto sec = [](const timeval& t) {
-    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
-  };
-  return sec(u.ru_utime) + sec(u.ru_stime);
-}
+using bench::process_cpu_seconds;
 
 /// `ehatune tune {}`: the paper job through run_tuning, `range(0)` threads.
 void BM_PaperJobEhatune(benchmark::State& state) {

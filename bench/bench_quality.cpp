@@ -6,8 +6,6 @@
 //
 // Run: ./build/bench/ehatune_bench_quality [--seeds 10] [--evaluations 300] [--threads 2]
 
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -17,6 +15,7 @@
 #include <vector>
 
 #include "ehatune/core/job.hpp"
+#include "process_cpu.hpp"
 
 namespace {
 
@@ -32,16 +31,7 @@ struct Run {
   double cost_before = 0.0;
 };
 
-/// CPU seconds of the whole process so far (all threads): a loaded machine inflates it far less
-/// than wall time.
-double process_cpu_seconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  const auto sec = [](const timeval& t) {
-    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
-  };
-  return sec(u.ru_utime) + sec(u.ru_stime);
-}
+using bench::process_cpu_seconds;
 
 Run run(std::uint64_t seed, std::size_t polish, std::size_t threads) {
   JobSpec spec;  // the paper job

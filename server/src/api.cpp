@@ -191,11 +191,26 @@ bool not_modified(const httplib::Request& req, httplib::Response& res, const std
   return false;
 }
 
-/// Sends JSON `text` with a strong ETag of its bytes (or 304 when the client has them).
-void send_tagged_text(const httplib::Request& req, httplib::Response& res, std::string text) {
-  if (not_modified(req, res, "\"" + hash_hex(text) + "\"")) return;
+/// The strong ETag of a document's bytes.
+std::string strong_tag(std::string_view text) {
+  std::string tag(1, '"');
+  tag += hash_hex(text);
+  tag += '"';
+  return tag;
+}
+
+/// Sends JSON `text` with the ETag `tag` (or 304 when the client has it).
+void send_tagged(const httplib::Request& req, httplib::Response& res, const std::string& tag,
+                 std::string text) {
+  if (not_modified(req, res, tag)) return;
   res.status = 200;
   res.set_content(std::move(text), "application/json");
+}
+
+/// Sends JSON `text` with a strong ETag of its bytes (or 304 when the client has them).
+void send_tagged_text(const httplib::Request& req, httplib::Response& res, std::string text) {
+  const std::string tag = strong_tag(text);
+  send_tagged(req, res, tag, std::move(text));
 }
 
 /// The weak ETag of a job document: its recorded state, not the clock-derived elapsed and ETA.
@@ -563,16 +578,8 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
   const std::optional<std::size_t> recorded = c_.jobs->recorded_entries(job->id);
   const bool cacheable = recorded.has_value() || is_finished(job->status);
   if (cacheable) {
-    std::shared_ptr<const HistoryPage> page;
-    {
-      const std::lock_guard lock(pages_mutex_);
-      const auto it = pages_.find(job->id);
-      if (it != pages_.end()) page = it->second;
-    }
-    if (page && page->summary == job && page->since == since && page->recorded == recorded) {
-      if (not_modified(req, res, page->tag)) return;
-      res.status = 200;
-      res.set_content(page->body, "application/json");
+    if (const auto page = kept_page(job, since, recorded)) {
+      send_tagged(req, res, page->tag, page->body);
       return;
     }
   }
@@ -599,22 +606,34 @@ void Api::job_history(const httplib::Request& req, httplib::Response& res) {
   page->summary = job;
   page->since = since;
   page->recorded = recorded;
-  page->tag = "\"" + hash_hex(body) + "\"";
+  page->tag = strong_tag(body);
   page->body = std::move(body);
-  if (page->body.size() <= kPageCacheBytes / 8) {
-    const std::lock_guard lock(pages_mutex_);
-    if (pages_.size() >= kDocumentCacheSize || pages_bytes_ + page->body.size() > kPageCacheBytes) {
-      pages_.clear();
-      pages_bytes_ = 0;
-    }
-    auto& slot = pages_[job->id];
-    if (slot) pages_bytes_ -= slot->body.size();
-    slot = page;
-    pages_bytes_ += page->body.size();
+  keep_page(page);
+  send_tagged(req, res, page->tag, page->body);
+}
+
+std::shared_ptr<const Api::HistoryPage> Api::kept_page(const std::shared_ptr<const JobSummary>& job,
+                                                       std::size_t since,
+                                                       const std::optional<std::size_t>& recorded) {
+  const std::lock_guard lock(pages_mutex_);
+  const auto it = pages_.find(job->id);
+  if (it == pages_.end()) return nullptr;
+  const HistoryPage& page = *it->second;
+  const bool current = page.summary == job && page.since == since && page.recorded == recorded;
+  return current ? it->second : nullptr;
+}
+
+void Api::keep_page(const std::shared_ptr<const HistoryPage>& page) {
+  if (page->body.size() > kPageCacheBytes / 8) return;
+  const std::lock_guard lock(pages_mutex_);
+  if (pages_.size() >= kDocumentCacheSize || pages_bytes_ + page->body.size() > kPageCacheBytes) {
+    pages_.clear();
+    pages_bytes_ = 0;
   }
-  if (not_modified(req, res, page->tag)) return;
-  res.status = 200;
-  res.set_content(page->body, "application/json");
+  auto& slot = pages_[page->summary->id];
+  if (slot) pages_bytes_ -= slot->body.size();
+  slot = page;
+  pages_bytes_ += page->body.size();
 }
 
 void Api::job_result(const httplib::Request& req, httplib::Response& res) {

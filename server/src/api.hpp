@@ -93,6 +93,12 @@ class Api {
   std::mutex pages_mutex_;
   std::unordered_map<std::string, std::shared_ptr<const HistoryPage>> pages_;
   std::size_t pages_bytes_ = 0;
+  /// The page kept for `job` if it is still the page of (this version, since, recorded).
+  std::shared_ptr<const HistoryPage> kept_page(const std::shared_ptr<const JobSummary>& job,
+                                               std::size_t since,
+                                               const std::optional<std::size_t>& recorded);
+  /// Keeps `page` as its job's (within the cache's limits).
+  void keep_page(const std::shared_ptr<const HistoryPage>& page);
   /// Reads a JSON body within the size limit (413), checks its media type (415).
   std::string json_body(const httplib::Request& req, httplib::Response& res,
                         const httplib::ContentReader& body) const;
